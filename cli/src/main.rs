@@ -7,11 +7,14 @@
 
 mod demo;
 mod dmp_cmd;
+#[allow(dead_code)] // used by the command modules as they land
 mod fsutil;
 mod metrics;
 mod pbo;
 mod robot;
 mod session;
+#[allow(dead_code)] // used by the command modules as they land
+mod trajcsv;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
