@@ -5,3 +5,8 @@
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
+
+mod error;
+pub mod protocol;
+
+pub use error::{Error, ProtocolError, Result};
