@@ -1,0 +1,431 @@
+//! Exact k-means in one dimension: the optimal 2-split in O(n log n) and general k by the
+//! Ckmeans.1d.dp dynamic programme.
+//!
+//! In 1-D the clusters of an optimal k-means partition are intervals of the sorted data, so the
+//! optimum can be found exactly instead of by Lloyd's iterations (which may stop in a local
+//! optimum). Equal values are never split between two clusters, so a [`Clustering1d`] can
+//! label any value by comparing it with the clusters' ranges ([`Clustering1d::assign`]).
+
+use crate::error::{check_finite, MetricsError};
+use crate::stats::{mean, sum_sq_dev};
+
+/// One cluster of a 1-D clustering.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Cluster {
+    /// Number of values in the cluster.
+    pub size: usize,
+    /// Mean of the values.
+    pub mean: f64,
+    /// Within-cluster sum of squares `Σ (v − mean)²`.
+    pub wcss: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl Cluster {
+    /// Statistics of a non-empty sorted slice.
+    fn of_sorted(sorted: &[f64]) -> Self {
+        let m = mean(sorted);
+        Self {
+            size: sorted.len(),
+            mean: m,
+            wcss: sum_sq_dev(sorted, m),
+            min: sorted.first().copied().unwrap_or(f64::NAN),
+            max: sorted.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+
+    /// Standard deviation `sqrt(wcss / (size − ddof))`, or `None` when `size ≤ ddof`.
+    ///
+    /// # Examples
+    /// ```
+    /// let c = ergo_metrics::two_means(&[0.0, 2.0, 10.0, 12.0])?;
+    /// assert_eq!(c.clusters[0].std(0), Some(1.0));
+    /// assert_eq!(c.clusters[0].std(1), Some(2f64.sqrt()));
+    /// assert_eq!(c.clusters[0].std(2), None);
+    /// # Ok::<(), ergo_metrics::MetricsError>(())
+    /// ```
+    pub fn std(&self, ddof: u32) -> Option<f64> {
+        (self.size > ddof as usize).then(|| (self.wcss / (self.size - ddof as usize) as f64).sqrt())
+    }
+}
+
+/// An exact 1-D k-means clustering: clusters ordered by increasing mean (and range).
+///
+/// # Examples
+/// ```
+/// use ergo_metrics::ckmeans;
+/// let x = [1.0, 1.1, 0.9, 5.0, 5.2, 9.0, 9.1];
+/// let c = ckmeans(&x, 3)?;
+/// let sizes: Vec<usize> = c.clusters.iter().map(|c| c.size).collect();
+/// assert_eq!(sizes, [3, 2, 2]);
+/// assert_eq!(c.assign(5.1), 1);
+/// assert_eq!(c.labels(&x), [0, 0, 0, 1, 1, 2, 2]);
+/// # Ok::<(), ergo_metrics::MetricsError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Clustering1d {
+    /// The clusters, by increasing mean.
+    pub clusters: Vec<Cluster>,
+    /// Total within-cluster sum of squares (the k-means objective).
+    pub wcss: f64,
+}
+
+impl Clustering1d {
+    fn from_sorted_cuts(sorted: &[f64], starts: &[usize]) -> Self {
+        let mut clusters = Vec::with_capacity(starts.len());
+        for (c, &s) in starts.iter().enumerate() {
+            let e = starts.get(c + 1).copied().unwrap_or(sorted.len());
+            if let Some(slice) = sorted.get(s..e) {
+                clusters.push(Cluster::of_sorted(slice));
+            }
+        }
+        let wcss = clusters.iter().map(|c| c.wcss).sum();
+        Self { clusters, wcss }
+    }
+
+    /// The cluster of a value: the first whose maximum is not below it (values between two
+    /// clusters go to the one with the nearer mean).
+    pub fn assign(&self, x: f64) -> usize {
+        let k = self.clusters.len();
+        for (j, w) in self.clusters.windows(2).enumerate() {
+            let (a, b) = (&w[0], &w[1]);
+            if x <= a.max {
+                return j;
+            }
+            if x < b.min {
+                return if x - a.mean <= b.mean - x { j } else { j + 1 };
+            }
+        }
+        k.saturating_sub(1)
+    }
+
+    /// The cluster of each value, in input order.
+    pub fn labels(&self, values: &[f64]) -> Vec<usize> {
+        values.iter().map(|&x| self.assign(x)).collect()
+    }
+}
+
+/// Sorted copy of finite values, with at least `need` of them.
+fn sorted_finite(values: &[f64], need: usize) -> Result<Vec<f64>, MetricsError> {
+    check_finite(values)?;
+    if values.len() < need {
+        return Err(MetricsError::TooFewSamples {
+            what: "k-means input",
+            got: values.len(),
+            need,
+        });
+    }
+    let mut s = values.to_vec();
+    s.sort_unstable_by(f64::total_cmp);
+    Ok(s)
+}
+
+/// The optimal split of 1-D data into two clusters (exact 2-means), in O(n log n).
+///
+/// Sorts the data, then evaluates the within-cluster sum of squares of every cut between two
+/// distinct neighbouring values in one backward and one forward pass (Welford updates, so no
+/// cancellation of large prefix sums), and keeps the smallest; the first such cut on ties.
+///
+/// # Errors
+/// [`MetricsError::NonFiniteValue`], [`MetricsError::TooFewSamples`] for fewer than two
+/// values, [`MetricsError::TooFewDistinct`] when all values are equal.
+///
+/// # Examples
+/// ```
+/// let c = ergo_metrics::two_means(&[0.1, -0.2, 0.0, 2.0, 2.2])?;
+/// assert_eq!(c.clusters[0].size, 3);
+/// assert!((c.clusters[1].mean - 2.1).abs() < 1e-15);
+/// assert!((c.wcss - (0.05 - 1.0 / 300.0 + 0.02)).abs() < 1e-12);
+/// # Ok::<(), ergo_metrics::MetricsError>(())
+/// ```
+pub fn two_means(values: &[f64]) -> Result<Clustering1d, MetricsError> {
+    let s = sorted_finite(values, 2)?;
+    let n = s.len();
+    // suffix[i] = Σ (v − mean)² over s[i..].
+    let mut suffix = vec![0.0; n];
+    let (mut cnt, mut m, mut m2) = (0.0f64, 0.0f64, 0.0f64);
+    for (slot, &v) in suffix.iter_mut().zip(&s).rev() {
+        cnt += 1.0;
+        let d = v - m;
+        m += d / cnt;
+        m2 += d * (v - m);
+        *slot = m2;
+    }
+    let (mut cnt, mut m, mut m2) = (0.0f64, 0.0f64, 0.0f64);
+    let mut best: Option<(f64, usize)> = None;
+    for i in 1..n {
+        let v = s[i - 1];
+        cnt += 1.0;
+        let d = v - m;
+        m += d / cnt;
+        m2 += d * (v - m);
+        if v < s[i] {
+            let cost = m2 + suffix[i];
+            if best.is_none_or(|(b, _)| cost < b) {
+                best = Some((cost, i));
+            }
+        }
+    }
+    match best {
+        Some((_, cut)) => Ok(Clustering1d::from_sorted_cuts(&s, &[0, cut])),
+        None => Err(MetricsError::TooFewDistinct {
+            k: 2,
+            distinct: 1,
+            n,
+        }),
+    }
+}
+
+/// Weighted prefix sums of the distinct values, shifted by a central value for accuracy.
+struct Prefix {
+    w: Vec<f64>,
+    s: Vec<f64>,
+    q: Vec<f64>,
+}
+
+impl Prefix {
+    fn new(xs: &[f64], ws: &[f64]) -> Self {
+        let shift = xs.get(xs.len() / 2).copied().unwrap_or(0.0);
+        let n = xs.len();
+        let (mut w, mut s, mut q) = (
+            Vec::with_capacity(n + 1),
+            Vec::with_capacity(n + 1),
+            Vec::with_capacity(n + 1),
+        );
+        let (mut aw, mut a_s, mut aq) = (0.0, 0.0, 0.0);
+        w.push(0.0);
+        s.push(0.0);
+        q.push(0.0);
+        for (&x, &c) in xs.iter().zip(ws) {
+            let d = x - shift;
+            aw += c;
+            a_s += c * d;
+            aq += c * d * d;
+            w.push(aw);
+            s.push(a_s);
+            q.push(aq);
+        }
+        Self { w, s, q }
+    }
+
+    /// Sum of squares of the distinct values `j..=i` (with their multiplicities).
+    fn ssq(&self, j: usize, i: usize) -> f64 {
+        let w = self.w[i + 1] - self.w[j];
+        let s = self.s[i + 1] - self.s[j];
+        let q = self.q[i + 1] - self.q[j];
+        (q - s * s / w).max(0.0)
+    }
+}
+
+/// Fills `d_row[i]`, `b_row[i]` for `i ∈ imin..=imax` with the optimal start `j ∈ jmin..=jmax`
+/// of the last cluster (divide and conquer on the monotone optimal `j`, Ckmeans.1d.dp's
+/// log-linear scheme).
+#[allow(clippy::too_many_arguments)]
+fn fill_row(
+    q: usize,
+    imin: usize,
+    imax: usize,
+    jmin: usize,
+    jmax: usize,
+    prev: &[f64],
+    d_row: &mut [f64],
+    b_row: &mut [usize],
+    pre: &Prefix,
+) {
+    if imin > imax {
+        return;
+    }
+    let mid = imin + (imax - imin) / 2;
+    let lo = jmin.max(q);
+    let hi = jmax.min(mid);
+    let mut best = (f64::INFINITY, lo);
+    for j in lo..=hi {
+        let c = prev[j - 1] + pre.ssq(j, mid);
+        if c < best.0 {
+            best = (c, j);
+        }
+    }
+    d_row[mid] = best.0;
+    b_row[mid] = best.1;
+    if mid > imin {
+        fill_row(q, imin, mid - 1, jmin, best.1, prev, d_row, b_row, pre);
+    }
+    fill_row(q, mid + 1, imax, best.1, jmax, prev, d_row, b_row, pre);
+}
+
+/// Optimal k-means clustering of 1-D data for any `k` by the Ckmeans.1d.dp dynamic programme
+/// (Wang & Song 2011; log-linear divide-and-conquer fill, O(k n log n) after sorting).
+///
+/// Runs on the distinct values weighted by their multiplicity, so equal values always share a
+/// cluster. `ckmeans(x, 2)` finds the same optimum as [`two_means`].
+///
+/// # Errors
+/// [`MetricsError::NonFiniteValue`], [`MetricsError::ZeroClusters`] for `k = 0`,
+/// [`MetricsError::TooFewSamples`] for empty data, [`MetricsError::TooFewDistinct`] when there
+/// are fewer than `k` distinct values.
+///
+/// # Examples
+/// ```
+/// let c = ergo_metrics::ckmeans(&[3.0, 1.0, 2.0, 10.0, 11.0, 30.0], 3)?;
+/// assert_eq!(c.clusters.iter().map(|c| c.size).collect::<Vec<_>>(), [3, 2, 1]);
+/// assert!((c.wcss - 2.5).abs() < 1e-12);
+/// assert!(ergo_metrics::ckmeans(&[1.0, 1.0], 2).is_err());
+/// # Ok::<(), ergo_metrics::MetricsError>(())
+/// ```
+pub fn ckmeans(values: &[f64], k: usize) -> Result<Clustering1d, MetricsError> {
+    if k == 0 {
+        return Err(MetricsError::ZeroClusters { k });
+    }
+    let s = sorted_finite(values, 1)?;
+    // Distinct values, their multiplicities and where each starts in `s`.
+    let mut xs: Vec<f64> = Vec::new();
+    let mut ws: Vec<f64> = Vec::new();
+    let mut first: Vec<usize> = Vec::new();
+    for (i, &v) in s.iter().enumerate() {
+        match (xs.last(), ws.last_mut()) {
+            (Some(&last), Some(w)) if last == v => *w += 1.0,
+            _ => {
+                xs.push(v);
+                ws.push(1.0);
+                first.push(i);
+            }
+        }
+    }
+    let m = xs.len();
+    if m < k {
+        return Err(MetricsError::TooFewDistinct {
+            k,
+            distinct: m,
+            n: s.len(),
+        });
+    }
+    let pre = Prefix::new(&xs, &ws);
+    let mut d: Vec<Vec<f64>> = Vec::with_capacity(k);
+    let mut b: Vec<Vec<usize>> = Vec::with_capacity(k);
+    d.push((0..m).map(|i| pre.ssq(0, i)).collect());
+    b.push(vec![0; m]);
+    for q in 1..k {
+        let mut d_row = vec![f64::INFINITY; m];
+        let mut b_row = vec![0usize; m];
+        // Only the last row's last entry is needed: restrict its range.
+        let imin = if q + 1 == k { m - 1 } else { q };
+        if let Some(prev) = d.last() {
+            fill_row(q, imin, m - 1, q, m - 1, prev, &mut d_row, &mut b_row, &pre);
+        }
+        d.push(d_row);
+        b.push(b_row);
+    }
+    // Backtrack the starts of the clusters (indices into the distinct values).
+    let mut starts = vec![0usize; k];
+    let mut i = m - 1;
+    for q in (0..k).rev() {
+        let j = b[q][i];
+        starts[q] = first[j];
+        if j == 0 {
+            break;
+        }
+        i = j - 1;
+    }
+    Ok(Clustering1d::from_sorted_cuts(&s, &starts))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// WCSS of every cut of sorted data, two-pass: the brute-force reference.
+    fn brute_best_two(values: &[f64]) -> f64 {
+        let mut s = values.to_vec();
+        s.sort_by(f64::total_cmp);
+        (1..s.len())
+            .map(|i| {
+                let (l, r) = s.split_at(i);
+                sum_sq_dev(l, mean(l)) + sum_sq_dev(r, mean(r))
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn two_means_matches_brute_force_on_a_fixed_case() {
+        let x = [5.0, 1.0, 2.0, 9.0, 8.5, 1.5, 7.0];
+        let c = two_means(&x).unwrap();
+        assert!((c.wcss - brute_best_two(&x)).abs() < 1e-12);
+        assert_eq!(c.clusters[0].size + c.clusters[1].size, x.len());
+    }
+
+    #[test]
+    fn rejections() {
+        assert!(matches!(
+            two_means(&[1.0]),
+            Err(MetricsError::TooFewSamples {
+                got: 1,
+                need: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            two_means(&[2.0, 2.0, 2.0]),
+            Err(MetricsError::TooFewDistinct { distinct: 1, .. })
+        ));
+        assert!(matches!(
+            two_means(&[1.0, f64::INFINITY]),
+            Err(MetricsError::NonFiniteValue { index: 1, .. })
+        ));
+        assert!(matches!(
+            ckmeans(&[1.0, 2.0], 0),
+            Err(MetricsError::ZeroClusters { .. })
+        ));
+        assert!(matches!(
+            ckmeans(&[], 1),
+            Err(MetricsError::TooFewSamples { .. })
+        ));
+        assert!(matches!(
+            ckmeans(&[1.0, 2.0, 2.0], 3),
+            Err(MetricsError::TooFewDistinct {
+                k: 3,
+                distinct: 2,
+                n: 3
+            })
+        ));
+    }
+
+    #[test]
+    fn ties_are_never_split() {
+        let x = [0.0, 1.0, 1.0, 1.0, 1.0, 5.0, 1.0];
+        for c in [
+            two_means(&x).unwrap(),
+            ckmeans(&x, 2).unwrap(),
+            ckmeans(&x, 3).unwrap(),
+        ] {
+            for w in c.clusters.windows(2) {
+                assert!(w[0].max < w[1].min, "{c:?}");
+            }
+            let l = c.labels(&x);
+            assert!([2, 3, 4, 6].iter().all(|&i| l[i] == l[1]), "{l:?}");
+            assert_eq!(c.clusters.iter().map(|c| c.size).sum::<usize>(), x.len());
+        }
+    }
+
+    #[test]
+    fn ckmeans_with_k_one_and_k_equal_distinct() {
+        let x = [3.0, 1.0, 2.0];
+        let one = ckmeans(&x, 1).unwrap();
+        assert_eq!(one.clusters.len(), 1);
+        assert!((one.wcss - 2.0).abs() < 1e-15);
+        let all = ckmeans(&x, 3).unwrap();
+        assert_eq!(all.wcss, 0.0);
+        assert_eq!(all.labels(&x), [2, 0, 1]);
+    }
+
+    #[test]
+    fn assign_between_clusters_goes_to_the_nearer_mean() {
+        let c = two_means(&[0.0, 1.0, 10.0, 11.0]).unwrap();
+        assert_eq!(c.assign(4.0), 0);
+        assert_eq!(c.assign(7.0), 1);
+        assert_eq!(c.assign(-100.0), 0);
+        assert_eq!(c.assign(100.0), 1);
+    }
+}
