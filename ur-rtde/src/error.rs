@@ -268,6 +268,9 @@ pub enum Error {
         /// What was wrong.
         reason: String,
     },
+    /// A trajectory breaks a joint limit (the first violation).
+    #[error("trajectory infeasible: {0}")]
+    Infeasible(crate::kinematics::Violation),
     /// A simulator configuration error.
     #[error("simulator configuration: {reason}")]
     SimConfig {

@@ -7,6 +7,7 @@
 )]
 
 mod error;
+pub mod kinematics;
 pub mod protocol;
 
 pub use error::{Error, ProtocolError, Result};

@@ -1,0 +1,515 @@
+//! UR5e kinematics: DH forward kinematics, analytic inverse kinematics (up to 8 solutions),
+//! joint limits and the feasibility check of a Cartesian trajectory at the control rate.
+//!
+//! Standard DH (UR's table): `T_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)` with
+//! a = [0, −0.425, −0.3922, 0, 0, 0] m, d = [0.1625, 0, 0, 0.1333, 0.0997, 0.0996] m,
+//! α = [π/2, 0, 0, π/2, −π/2, 0]. Poses are the flange in the controller's `base` frame.
+//! The inverse follows K. P. Hawkins, "Analytic Inverse Kinematics for the Universal Robots
+//! UR-5/UR-10 Arms" (2013): θ1 from the wrist centre, θ5 and θ6 from the flange orientation,
+//! θ3, θ2 from the planar 2-link problem, θ4 from what remains.
+
+use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+use crate::error::{Error, Result};
+
+/// DH `a` (m).
+pub const DH_A: [f64; 6] = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
+/// DH `d` (m).
+pub const DH_D: [f64; 6] = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
+/// DH `α` (rad).
+pub const DH_ALPHA: [f64; 6] = [FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0];
+
+/// Joint positions `q` (rad), base to wrist 3.
+pub type Joints = [f64; 6];
+
+fn dh(i: usize, theta: f64) -> Matrix4<f64> {
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = DH_ALPHA[i].sin_cos();
+    let (a, d) = (DH_A[i], DH_D[i]);
+    Matrix4::new(
+        ct,
+        -st * ca,
+        st * sa,
+        a * ct, //
+        st,
+        ct * ca,
+        -ct * sa,
+        a * st, //
+        0.0,
+        sa,
+        ca,
+        d, //
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
+}
+
+fn rigid_inverse(m: &Matrix4<f64>) -> Matrix4<f64> {
+    let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).transpose();
+    let p: Vector3<f64> = -(r * m.fixed_view::<3, 1>(0, 3));
+    let mut out = Matrix4::identity();
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+    out.fixed_view_mut::<3, 1>(0, 3).copy_from(&p);
+    out
+}
+
+/// The 4×4 transform of every frame 1..=6 in the base frame.
+pub fn fk_frames(q: &Joints) -> [Matrix4<f64>; 6] {
+    let mut out = [Matrix4::identity(); 6];
+    let mut t = Matrix4::identity();
+    for i in 0..6 {
+        t *= dh(i, q[i]);
+        out[i] = t;
+    }
+    out
+}
+
+/// Flange transform as a 4×4 matrix.
+pub fn fk_matrix(q: &Joints) -> Matrix4<f64> {
+    fk_frames(q)[5]
+}
+
+fn to_isometry(m: &Matrix4<f64>) -> Isometry3<f64> {
+    let r = Rotation3::from_matrix_unchecked(m.fixed_view::<3, 3>(0, 0).into_owned());
+    Isometry3::from_parts(
+        Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
+/// Forward kinematics: the flange pose in the base frame.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::fk;
+/// let t = fk(&[0.0; 6]);
+/// let p = t.translation.vector;
+/// assert!((p.x + 0.8172).abs() < 1e-12 && (p.y + 0.2329).abs() < 1e-12 && (p.z - 0.0628).abs() < 1e-12);
+/// ```
+pub fn fk(q: &Joints) -> Isometry3<f64> {
+    to_isometry(&fk_matrix(q))
+}
+
+/// A pose as UR's 6-vector `[x, y, z, rx, ry, rz]` (rotation vector, rad).
+pub fn pose_to_vector(t: &Isometry3<f64>) -> [f64; 6] {
+    let p = t.translation.vector;
+    let r = t.rotation.scaled_axis();
+    [p.x, p.y, p.z, r.x, r.y, r.z]
+}
+
+/// UR's 6-vector pose as an isometry.
+pub fn vector_to_pose(v: &[f64; 6]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(v[0], v[1], v[2]),
+        UnitQuaternion::from_scaled_axis(Vector3::new(v[3], v[4], v[5])),
+    )
+}
+
+fn iso_matrix(t: &Isometry3<f64>) -> Matrix4<f64> {
+    t.to_homogeneous()
+}
+
+/// Wraps an angle to (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w <= -PI {
+        w + TAU
+    } else {
+        w
+    }
+}
+
+/// All analytic IK solutions of a flange pose (up to 8), each joint wrapped to (−π, π].
+/// At a singularity (wrist 2 at 0, or the wrist centre on the base axis) the free joint is
+/// set to 0. Every returned solution satisfies `fk(q) ≈ pose` to 1e-9.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::{fk, ik};
+/// let q = [0.3, -1.2, 1.1, -1.4, -1.5, 0.2];
+/// let sols = ik(&fk(&q))?;
+/// assert!(sols.len() >= 1 && sols.len() <= 8); // 4 here: two elbow branches are out of reach
+/// assert!(sols.iter().any(|s| s.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-9)));
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+pub fn ik(pose: &Isometry3<f64>) -> Result<Vec<Joints>> {
+    let m = iso_matrix(pose);
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(Error::InvalidTrajectory {
+            reason: "pose is not finite".into(),
+        });
+    }
+    let (d1, a2, a3, d4, d5, d6) = (DH_D[0], DH_A[1], DH_A[2], DH_D[3], DH_D[4], DH_D[5]);
+    let _ = d1;
+    let p06 = m.fixed_view::<3, 1>(0, 3).into_owned();
+    let z6 = m.fixed_view::<3, 1>(0, 2).into_owned();
+    let p05 = p06 - z6 * d6;
+    let r = p05.x.hypot(p05.y);
+    if r < d4.abs() - 1e-12 {
+        return Err(Error::Unreachable {
+            reason: "wrist centre inside the shoulder cylinder",
+        });
+    }
+    let psi = p05.y.atan2(p05.x);
+    let phi = (d4 / r).clamp(-1.0, 1.0).acos();
+    let minv = rigid_inverse(&m);
+    let mut out = Vec::with_capacity(8);
+    for s1 in [1.0, -1.0] {
+        let t1 = psi + s1 * phi + FRAC_PI_2;
+        let (sn1, cs1) = t1.sin_cos();
+        let c5 = (p06.x * sn1 - p06.y * cs1 - d4) / d6;
+        if c5.abs() > 1.0 + 1e-9 {
+            continue;
+        }
+        for s5 in [1.0, -1.0] {
+            let t5 = s5 * c5.clamp(-1.0, 1.0).acos();
+            let sn5 = t5.sin();
+            let t6 = if sn5.abs() < 1e-10 {
+                0.0
+            } else {
+                let (x60, y60) = (minv.column(0), minv.column(1));
+                ((-x60[1] * sn1 + y60[1] * cs1) / sn5).atan2((x60[0] * sn1 - y60[0] * cs1) / sn5)
+            };
+            let t14 = rigid_inverse(&dh(0, t1))
+                * m
+                * rigid_inverse(&dh(5, t6))
+                * rigid_inverse(&dh(4, t5));
+            let p13 = t14 * nalgebra::Vector4::new(0.0, -d4, 0.0, 1.0);
+            let (px, py) = (p13.x, p13.y);
+            let n2 = px * px + py * py;
+            let c3 = (n2 - a2 * a2 - a3 * a3) / (2.0 * a2 * a3);
+            if c3.abs() > 1.0 + 1e-9 {
+                continue;
+            }
+            let _ = d5;
+            for s3 in [1.0, -1.0] {
+                let t3 = s3 * c3.clamp(-1.0, 1.0).acos();
+                let n = n2.sqrt();
+                let t2 = -py.atan2(-px) + (a3 * t3.sin() / n).clamp(-1.0, 1.0).asin();
+                let t34 = rigid_inverse(&dh(2, t3)) * rigid_inverse(&dh(1, t2)) * t14;
+                let t4 = t34[(1, 0)].atan2(t34[(0, 0)]);
+                let q = [t1, t2, t3, t4, t5, t6].map(wrap_angle);
+                let err = (fk_matrix(&q) - m).abs().max();
+                if err < 1e-9 {
+                    out.push(q);
+                }
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::Unreachable {
+            reason: "no solution (out of reach)",
+        });
+    }
+    Ok(out)
+}
+
+/// Joint limits of a UR5e.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::JointLimits;
+/// let l = JointLimits::ur5e();
+/// assert!(l.check_position("q", &[0.0, -1.57, 1.57, 0.0, 1.57, 0.0]).is_ok());
+/// assert!(l.check_position("q", &[7.0, 0.0, 0.0, 0.0, 0.0, 0.0]).is_err());
+/// assert_eq!(l.clamp_position(&[7.0, 0.0, 0.0, 0.0, 0.0, 0.0])[0], 2.0 * std::f64::consts::PI);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limits (rad).
+    pub pos_min: Joints,
+    /// Upper position limits (rad).
+    pub pos_max: Joints,
+    /// Speed limits (rad/s).
+    pub vel_max: Joints,
+    /// Acceleration limits (rad/s²).
+    pub acc_max: Joints,
+}
+
+impl Default for JointLimits {
+    fn default() -> Self {
+        JointLimits::ur5e()
+    }
+}
+
+impl JointLimits {
+    /// UR5e: ±2π on every joint, π rad/s on every joint (user manual), and 40 rad/s²
+    /// (UR does not publish joint accelerations; 40 is ur_rtde's client-side bound).
+    pub fn ur5e() -> JointLimits {
+        JointLimits {
+            pos_min: [-TAU; 6],
+            pos_max: [TAU; 6],
+            vel_max: [PI; 6],
+            acc_max: [40.0; 6],
+        }
+    }
+
+    /// Checks that `q` is finite and within the position limits; `what` names it in errors.
+    pub fn check_position(&self, what: &'static str, q: &Joints) -> Result<()> {
+        for (j, &v) in q.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(Error::NonFinite {
+                    what,
+                    joint: j,
+                    value: v,
+                });
+            }
+            if v < self.pos_min[j] || v > self.pos_max[j] {
+                return Err(Error::OutOfLimits {
+                    what,
+                    joint: j,
+                    value: v,
+                    min: self.pos_min[j],
+                    max: self.pos_max[j],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that `qd` is finite and within the speed limits.
+    pub fn check_velocity(&self, what: &'static str, qd: &Joints) -> Result<()> {
+        for (j, &v) in qd.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(Error::NonFinite {
+                    what,
+                    joint: j,
+                    value: v,
+                });
+            }
+            if v.abs() > self.vel_max[j] {
+                return Err(Error::OutOfLimits {
+                    what,
+                    joint: j,
+                    value: v,
+                    min: -self.vel_max[j],
+                    max: self.vel_max[j],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// `q` clamped into the position limits (non-finite values become 0).
+    pub fn clamp_position(&self, q: &Joints) -> Joints {
+        let mut out = *q;
+        for (j, v) in out.iter_mut().enumerate() {
+            *v = if v.is_finite() {
+                v.clamp(self.pos_min[j], self.pos_max[j])
+            } else {
+                0.0
+            };
+        }
+        out
+    }
+}
+
+/// The IK solution nearest to `seed` (each joint may be shifted by ±2π within the limits).
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::{fk, ik_nearest, JointLimits};
+/// let q = [0.3, -1.2, 1.1, -1.4, -1.5, 0.2];
+/// let near = ik_nearest(&fk(&q), &[0.31, -1.19, 1.1, -1.4, -1.5, 0.21], &JointLimits::ur5e())?;
+/// assert!(near.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-9));
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+pub fn ik_nearest(pose: &Isometry3<f64>, seed: &Joints, limits: &JointLimits) -> Result<Joints> {
+    if seed.iter().any(|x| !x.is_finite()) {
+        return Err(Error::InvalidTrajectory {
+            reason: "IK seed is not finite".into(),
+        });
+    }
+    let mut best: Option<(f64, Joints)> = None;
+    for sol in ik(pose)? {
+        let mut q = sol;
+        for j in 0..6 {
+            // The representative of q_j + 2πk nearest to the seed, within limits.
+            let k = ((seed[j] - q[j]) / TAU).round();
+            let mut c = q[j] + k * TAU;
+            if c > limits.pos_max[j] {
+                c -= TAU;
+            }
+            if c < limits.pos_min[j] {
+                c += TAU;
+            }
+            q[j] = c;
+        }
+        if limits.check_position("ik", &q).is_err() {
+            continue;
+        }
+        let d: f64 = q.iter().zip(seed).map(|(a, b)| (a - b) * (a - b)).sum();
+        if best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, q));
+        }
+    }
+    best.map(|(_, q)| q).ok_or(Error::Unreachable {
+        reason: "no solution within the joint limits",
+    })
+}
+
+/// Which limit a trajectory broke.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViolationKind {
+    /// No IK solution for the pose.
+    Unreachable,
+    /// Joint position limit.
+    Position,
+    /// Joint speed limit.
+    Velocity,
+    /// Joint acceleration limit.
+    Acceleration,
+}
+
+/// The first limit a trajectory breaks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Violation {
+    /// Time from the start of the trajectory (s).
+    pub time_s: f64,
+    /// Sample index.
+    pub index: usize,
+    /// Joint 0..6 (0 for `Unreachable`).
+    pub joint: usize,
+    /// What was broken.
+    pub kind: ViolationKind,
+    /// The value reached (rad, rad/s or rad/s²; NaN for `Unreachable`).
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:?} at t = {:.3} s (sample {}): joint {} = {:.4}, limit {:.4}",
+            self.kind, self.time_s, self.index, self.joint, self.value, self.limit
+        )
+    }
+}
+
+/// The joint trajectory of a feasible Cartesian trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrajectory {
+    /// Sample period (s).
+    pub dt_s: f64,
+    /// Joint positions per sample.
+    pub q: Vec<Joints>,
+    /// Peak |qd| per joint (rad/s).
+    pub peak_velocity: Joints,
+    /// Peak |qdd| per joint (rad/s²).
+    pub peak_acceleration: Joints,
+}
+
+/// Checks a flange trajectory sampled every `dt_s` (the control rate): IK along the path from
+/// `seed` (nearest solution each step, so a branch jump shows as a speed violation), joint
+/// positions, finite-difference speeds and accelerations within `limits`. Returns the joint
+/// trajectory, or [`Error::Infeasible`] with the first [`Violation`]; bad input (empty,
+/// non-finite, `dt_s ≤ 0`) is [`Error::InvalidTrajectory`].
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::{check_trajectory, fk, JointLimits, ViolationKind};
+/// use ur_rtde::Error;
+/// let q0 = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0];
+/// let slow: Vec<_> = (0..100).map(|k| fk(&[k as f64 * 1e-3, -1.5, 1.5, -1.5, -1.5, 0.0])).collect();
+/// let traj = check_trajectory(&slow, 0.002, &q0, &JointLimits::ur5e())?;
+/// assert!((traj.peak_velocity[0] - 0.5).abs() < 1e-6);
+/// let fast: Vec<_> = (0..100).map(|k| fk(&[k as f64 * 1e-2, -1.5, 1.5, -1.5, -1.5, 0.0])).collect();
+/// match check_trajectory(&fast, 0.002, &q0, &JointLimits::ur5e()) {
+///     Err(Error::Infeasible(v)) => {
+///         assert_eq!((v.kind, v.joint, v.index), (ViolationKind::Velocity, 0, 1));
+///         assert!((v.value - 5.0).abs() < 1e-6 && v.limit == std::f64::consts::PI);
+///     }
+///     other => panic!("{other:?}"),
+/// }
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+pub fn check_trajectory(
+    poses: &[Isometry3<f64>],
+    dt_s: f64,
+    seed: &Joints,
+    limits: &JointLimits,
+) -> Result<JointTrajectory> {
+    if poses.is_empty() {
+        return Err(Error::InvalidTrajectory {
+            reason: "no poses".into(),
+        });
+    }
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(Error::InvalidTrajectory {
+            reason: format!("dt_s = {dt_s} must be finite and positive"),
+        });
+    }
+    let mut q: Vec<Joints> = Vec::with_capacity(poses.len());
+    let mut peak_v = [0.0; 6];
+    let mut peak_a = [0.0; 6];
+    let mut prev_v: Option<Joints> = None;
+    let mut prev = *seed;
+    for (k, pose) in poses.iter().enumerate() {
+        let time_s = k as f64 * dt_s;
+        let fail = |joint, kind, value, limit| {
+            Error::Infeasible(Violation {
+                time_s,
+                index: k,
+                joint,
+                kind,
+                value,
+                limit,
+            })
+        };
+        if iso_matrix(pose).iter().any(|x| !x.is_finite()) {
+            return Err(Error::InvalidTrajectory {
+                reason: format!("pose {k} is not finite"),
+            });
+        }
+        let qk = match ik_nearest(pose, &prev, limits) {
+            Ok(qk) => qk,
+            Err(Error::Unreachable { .. }) => {
+                return Err(fail(0, ViolationKind::Unreachable, f64::NAN, f64::NAN))
+            }
+            Err(e) => return Err(e),
+        };
+        for j in 0..6 {
+            if qk[j] < limits.pos_min[j] || qk[j] > limits.pos_max[j] {
+                let lim = if qk[j] < limits.pos_min[j] {
+                    limits.pos_min[j]
+                } else {
+                    limits.pos_max[j]
+                };
+                return Err(fail(j, ViolationKind::Position, qk[j], lim));
+            }
+        }
+        if k > 0 {
+            let mut v = [0.0; 6];
+            for j in 0..6 {
+                v[j] = (qk[j] - prev[j]) / dt_s;
+                if v[j].abs() > limits.vel_max[j] {
+                    return Err(fail(j, ViolationKind::Velocity, v[j], limits.vel_max[j]));
+                }
+                peak_v[j] = f64::max(peak_v[j], v[j].abs());
+            }
+            if let Some(pv) = prev_v {
+                for j in 0..6 {
+                    let a = (v[j] - pv[j]) / dt_s;
+                    if a.abs() > limits.acc_max[j] {
+                        return Err(fail(j, ViolationKind::Acceleration, a, limits.acc_max[j]));
+                    }
+                    peak_a[j] = f64::max(peak_a[j], a.abs());
+                }
+            }
+            prev_v = Some(v);
+        }
+        prev = qk;
+        q.push(qk);
+    }
+    Ok(JointTrajectory {
+        dt_s,
+        q,
+        peak_velocity: peak_v,
+        peak_acceleration: peak_a,
+    })
+}

@@ -1,0 +1,204 @@
+//! UR5e kinematics against golden vectors of the independent `ur-analytic-ik` package, and
+//! property tests FK(IK(T)) = T.
+
+use nalgebra::Matrix4;
+use proptest::prelude::*;
+use std::f64::consts::PI;
+use ur_rtde::kinematics::*;
+use ur_rtde::Error;
+
+struct Sample {
+    q: Joints,
+    t: Matrix4<f64>,
+    sols: Vec<Joints>,
+}
+
+fn golden() -> Vec<Sample> {
+    let text = include_str!("data/ur5e_golden.txt");
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            let q: Joints = v[0..6].try_into().unwrap();
+            let t = Matrix4::from_row_slice(&v[6..22]);
+            let n = v[22] as usize;
+            let sols = (0..n)
+                .map(|i| v[23 + 6 * i..29 + 6 * i].try_into().unwrap())
+                .collect();
+            Sample { q, t, sols }
+        })
+        .collect()
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    wrap_angle(a - b).abs()
+}
+
+#[test]
+fn fk_matches_golden_vectors() {
+    let g = golden();
+    assert_eq!(g.len(), 300);
+    for s in &g {
+        let err = (fk_matrix(&s.q) - s.t).abs().max();
+        assert!(err < 1e-9, "q = {:?}: FK error {err}", s.q);
+    }
+}
+
+#[test]
+fn ik_matches_golden_vectors_as_sets() {
+    let mut compared = 0;
+    for s in golden() {
+        if s.q[4].sin().abs() < 1e-3 {
+            continue; // wrist singularity: θ6 is free, the two packages choose differently
+        }
+        let ours = ik(&fk(&s.q)).unwrap();
+        assert_eq!(ours.len(), s.sols.len(), "q = {:?}", s.q);
+        for g in &s.sols {
+            let best = ours
+                .iter()
+                .map(|o| {
+                    o.iter()
+                        .zip(g)
+                        .map(|(a, b)| angle_diff(*a, *b))
+                        .fold(0.0, f64::max)
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                best < 1e-9,
+                "q = {:?}: golden solution {g:?} not found (best {best})",
+                s.q
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared > 250);
+}
+
+#[test]
+fn ik_contains_the_original_and_nearest_recovers_it() {
+    for s in golden().iter().skip(1) {
+        let near = ik_nearest(&fk(&s.q), &s.q, &JointLimits::ur5e()).unwrap();
+        let e = near
+            .iter()
+            .zip(&s.q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        if s.q[4].sin().abs() > 1e-3 {
+            assert!(e < 1e-9, "q = {:?}, got {near:?}", s.q);
+        }
+    }
+}
+
+#[test]
+fn zero_pose_matches_the_spec() {
+    let t = fk_matrix(&[0.0; 6]);
+    assert!((t[(0, 3)] + 0.8172).abs() < 1e-12);
+    assert!((t[(1, 3)] + 0.2329).abs() < 1e-12);
+    assert!((t[(2, 3)] - 0.0628).abs() < 1e-12);
+    let r = Matrix4::new(
+        1., 0., 0., 0., 0., 0., -1., 0., 0., 1., 0., 0., 0., 0., 0., 1.,
+    );
+    assert!(
+        (t.fixed_view::<3, 3>(0, 0) - r.fixed_view::<3, 3>(0, 0))
+            .abs()
+            .max()
+            < 1e-12
+    );
+}
+
+#[test]
+fn unreachable_and_bad_input_are_errors() {
+    let far = vector_to_pose(&[2.0, 0.0, 0.5, 0.0, 0.0, 0.0]);
+    assert!(matches!(ik(&far), Err(Error::Unreachable { .. })));
+    let nan = vector_to_pose(&[f64::NAN, 0.0, 0.5, 0.0, 0.0, 0.0]);
+    assert!(matches!(ik(&nan), Err(Error::InvalidTrajectory { .. })));
+    let l = JointLimits::ur5e();
+    assert!(matches!(
+        l.check_position("q", &[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0]),
+        Err(Error::NonFinite { joint: 1, .. })
+    ));
+    assert!(matches!(
+        check_trajectory(&[], 0.002, &[0.0; 6], &l),
+        Err(Error::InvalidTrajectory { .. })
+    ));
+    assert!(matches!(
+        check_trajectory(&[fk(&[0.1; 6])], 0.0, &[0.0; 6], &l),
+        Err(Error::InvalidTrajectory { .. })
+    ));
+}
+
+#[test]
+fn trajectory_check_reports_the_first_violation_with_time_and_joint() {
+    let base = [0.2, -1.4, 1.3, -1.5, -1.4, 0.1];
+    let l = JointLimits::ur5e();
+    // Joint 2 accelerates at 50 rad/s² from rest: over the 40 rad/s² limit at sample 2.
+    let poses: Vec<_> = (0..50)
+        .map(|k| {
+            let t = k as f64 * 0.002;
+            let mut q = base;
+            q[2] += 0.5 * 50.0 * t * t;
+            fk(&q)
+        })
+        .collect();
+    match check_trajectory(&poses, 0.002, &base, &l) {
+        Err(Error::Infeasible(v)) => {
+            assert_eq!(v.kind, ViolationKind::Acceleration);
+            assert_eq!(v.joint, 2);
+            assert_eq!(v.index, 2);
+            assert!((v.time_s - 0.004).abs() < 1e-12);
+            assert!((v.value - 50.0).abs() < 1e-3, "{v}");
+            assert_eq!(v.limit, 40.0);
+        }
+        other => panic!("{other:?}"),
+    }
+    // Unreachable in the middle.
+    let mut poses: Vec<_> = (0..10).map(|_| fk(&base)).collect();
+    poses[5] = vector_to_pose(&[3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    match check_trajectory(&poses, 0.002, &base, &l) {
+        Err(Error::Infeasible(v)) => assert_eq!((v.kind, v.index), (ViolationKind::Unreachable, 5)),
+        other => panic!("{other:?}"),
+    }
+    // A feasible slow sweep passes and reports its peaks.
+    let poses: Vec<_> = (0..500)
+        .map(|k| {
+            let mut q = base;
+            q[0] += 0.2 * (k as f64 * 0.002 * PI).sin();
+            fk(&q)
+        })
+        .collect();
+    let tr = check_trajectory(&poses, 0.002, &base, &l).unwrap();
+    assert_eq!(tr.q.len(), 500);
+    assert!((tr.peak_velocity[0] - 0.2 * PI).abs() < 1e-3);
+}
+
+fn joints() -> impl Strategy<Value = Joints> {
+    prop::array::uniform6(-PI..PI)
+}
+
+proptest! {
+    #[test]
+    fn fk_of_every_ik_solution_is_the_pose(q in joints()) {
+        let t = fk_matrix(&q);
+        let sols = ik(&fk(&q)).unwrap();
+        prop_assert!(!sols.is_empty() && sols.len() <= 8);
+        for s in &sols {
+            prop_assert!((fk_matrix(s) - t).abs().max() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn ik_nearest_from_a_close_seed_returns_the_configuration(q in joints(), dq in prop::array::uniform6(-0.01f64..0.01)) {
+        prop_assume!(q[4].sin().abs() > 0.05);
+        let seed: Joints = std::array::from_fn(|j| q[j] + dq[j]);
+        let near = ik_nearest(&fk(&q), &seed, &JointLimits::ur5e()).unwrap();
+        let e = near.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        prop_assert!(e < 1e-8, "{:?} vs {:?}", near, q);
+    }
+
+    #[test]
+    fn pose_vector_round_trip(q in joints()) {
+        let t = fk(&q);
+        let back = vector_to_pose(&pose_to_vector(&t));
+        prop_assert!((back.to_homogeneous() - t.to_homogeneous()).abs().max() < 1e-12);
+    }
+}
