@@ -5,3 +5,23 @@
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
+
+mod acquisition;
+mod bounds;
+mod error;
+mod lhs;
+mod optimizer;
+mod pso;
+mod qp;
+mod recalibration;
+mod settings;
+mod surrogate;
+
+pub use acquisition::NonlinearConstraint;
+pub use bounds::{Bounds, LinearConstraints};
+pub use error::GlispError;
+pub use optimizer::{
+    Answer, Comparison, Glisp, GlispState, Phase, Preference, Query, Sample, Step, FORMAT_VERSION,
+};
+pub use recalibration::{alpha_grid, Recalibration};
+pub use settings::{PsoSettings, Rbf, Settings};

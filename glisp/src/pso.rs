@@ -1,0 +1,146 @@
+//! Particle swarm minimisation of the acquisition over `[−1, 1]ⁿ` (seeded), with a stall rule
+//! and an optional compass-search polish of the best particle.
+
+use crate::PsoSettings;
+use rand::Rng;
+
+/// What the search did (data, not an error: hitting the sweep cap is a normal outcome).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PsoReport {
+    pub sweeps: usize,
+    pub evaluations: usize,
+    pub stalled: bool,
+}
+
+/// Minimises `f` over `[−1, 1]^dim`; returns the best point, its value and a report.
+pub(crate) fn minimize<F: FnMut(&[f64]) -> f64, R: Rng>(
+    mut f: F,
+    dim: usize,
+    s: &PsoSettings,
+    rng: &mut R,
+) -> (Vec<f64>, f64, PsoReport) {
+    let np = s.particles;
+    let mut evals = 0usize;
+    let mut eval = |x: &[f64], evals: &mut usize| {
+        *evals += 1;
+        let v = f(x);
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            v
+        }
+    };
+    let mut x: Vec<Vec<f64>> = (0..np)
+        .map(|_| (0..dim).map(|_| rng.random_range(-1.0..=1.0)).collect())
+        .collect();
+    let mut v: Vec<Vec<f64>> = (0..np)
+        .map(|_| (0..dim).map(|_| rng.random_range(-2.0..=2.0)).collect())
+        .collect();
+    let mut p = x.clone();
+    let mut fp: Vec<f64> = x.iter().map(|xi| eval(xi, &mut evals)).collect();
+    let mut gi = 0;
+    for i in 1..np {
+        if fp[i] < fp[gi] {
+            gi = i;
+        }
+    }
+    let mut g = p[gi].clone();
+    let mut fg = fp[gi];
+    let mut stall = 0;
+    let mut sweeps = 0;
+    let mut stalled = false;
+    while sweeps < s.max_iterations {
+        sweeps += 1;
+        let before = fg;
+        for i in 0..np {
+            for d in 0..dim {
+                let rp: f64 = rng.random();
+                let rg: f64 = rng.random();
+                v[i][d] = s.inertia * v[i][d]
+                    + s.cognitive * rp * (p[i][d] - x[i][d])
+                    + s.social * rg * (g[d] - x[i][d]);
+                x[i][d] = (x[i][d] + v[i][d]).clamp(-1.0, 1.0);
+            }
+            let fx = eval(&x[i], &mut evals);
+            if fx < fp[i] {
+                fp[i] = fx;
+                p[i].clone_from(&x[i]);
+                if fx < fg {
+                    fg = fx;
+                    g.clone_from(&x[i]);
+                }
+            }
+        }
+        if before - fg <= s.stall_tolerance {
+            stall += 1;
+            if stall >= s.stall_iterations {
+                stalled = true;
+                break;
+            }
+        } else {
+            stall = 0;
+        }
+    }
+    if s.polish {
+        let mut step = 0.05;
+        let mut trial = g.clone();
+        while step > 1e-4 {
+            let mut improved = false;
+            for d in 0..dim {
+                for sign in [1.0, -1.0] {
+                    trial.clone_from(&g);
+                    trial[d] = (g[d] + sign * step).clamp(-1.0, 1.0);
+                    let ft = eval(&trial, &mut evals);
+                    if ft < fg {
+                        fg = ft;
+                        g.clone_from(&trial);
+                        improved = true;
+                    }
+                }
+            }
+            if !improved {
+                step *= 0.5;
+            }
+        }
+    }
+    (
+        g,
+        fg,
+        PsoReport {
+            sweeps,
+            evaluations: evals,
+            stalled,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn finds_the_minimum_of_a_shifted_quadratic() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (x, f, rep) = minimize(
+            |x| (x[0] - 0.3).powi(2) + (x[1] + 0.7).powi(2),
+            2,
+            &PsoSettings::default(),
+            &mut rng,
+        );
+        assert!(
+            (x[0] - 0.3).abs() < 1e-3 && (x[1] + 0.7).abs() < 1e-3,
+            "{x:?}"
+        );
+        assert!(f < 1e-6);
+        assert!(rep.evaluations > rep.sweeps);
+    }
+
+    #[test]
+    fn stays_in_the_box_when_the_minimum_is_outside() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (x, _, _) = minimize(|x| -x[0] - x[1], 2, &PsoSettings::default(), &mut rng);
+        assert_eq!(x, vec![1.0, 1.0]);
+    }
+}

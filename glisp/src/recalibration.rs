@@ -1,0 +1,215 @@
+//! ε recalibration of the paper's Algorithm 1: candidates `ε̄_l = α_l ε` with
+//! `α_l = 10^(−1 + (l−1)/5)`, `l = 1..10`, scored by leave-one-out cross-validation over the
+//! answers.
+
+use crate::qp::{fit_weights, Pair, QpParams};
+use crate::surrogate::rbf_matrix;
+use crate::{GlispError, Rbf};
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// The grid `α_l = 10^(−1 + (l−1)/5)`, `l = 1..10` (contains 1 at `l = 6`).
+///
+/// # Examples
+/// ```
+/// let a = glis::alpha_grid();
+/// assert!((a[0] - 0.1).abs() < 1e-15);
+/// assert_eq!(a[5], 1.0);
+/// assert!((a[9] - 10f64.powf(0.8)).abs() < 1e-12);
+/// ```
+pub fn alpha_grid() -> [f64; 10] {
+    let mut a = [0.0; 10];
+    for (l, v) in a.iter_mut().enumerate() {
+        *v = 10f64.powf(-1.0 + l as f64 / 5.0);
+    }
+    a[5] = 1.0;
+    a
+}
+
+/// The record of one recalibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Recalibration {
+    /// Number of samples (all answered) when it ran.
+    pub samples: usize,
+    /// `ε` before.
+    pub epsilon_before: f64,
+    /// `ε*` chosen.
+    pub epsilon_after: f64,
+    /// Wrongly predicted dropped answers for each candidate `α_l ε`.
+    pub errors: Vec<usize>,
+}
+
+fn submatrix(phi: &Mat<f64>, keep: &[usize]) -> Mat<f64> {
+    Mat::from_fn(keep.len(), keep.len(), |i, j| phi[(keep[i], keep[j])])
+}
+
+/// Leave-one-out errors of one `ε`: for each sample `k` other than `best`, drop it and every
+/// answer involving it, refit, and count the dropped answers the refit predicts wrongly.
+pub(crate) fn loo_errors(
+    xs: &[Vec<f64>],
+    pairs: &[Pair],
+    best: usize,
+    epsilon: f64,
+    rbf: Rbf,
+    qp: &QpParams,
+) -> Result<usize, GlispError> {
+    let n = xs.len();
+    let phi = rbf_matrix(xs, epsilon, rbf);
+    let qp = QpParams { epsilon, ..*qp };
+    let mut errors = 0;
+    for k in (0..n).filter(|&k| k != best) {
+        let dropped: Vec<&Pair> = pairs
+            .iter()
+            .filter(|p| p.first == k || p.second == k)
+            .collect();
+        if dropped.is_empty() {
+            continue;
+        }
+        let keep: Vec<usize> = (0..n).filter(|&i| i != k).collect();
+        let re = |i: usize| if i > k { i - 1 } else { i };
+        let kept: Vec<Pair> = pairs
+            .iter()
+            .filter(|p| p.first != k && p.second != k)
+            .map(|p| Pair {
+                first: re(p.first),
+                second: re(p.second),
+                preference: p.preference,
+            })
+            .collect();
+        let sol = fit_weights(&submatrix(&phi, &keep), &kept, re(best), &qp)?;
+        // Refit surrogate at every sample (the dropped one is no longer a centre).
+        let f: Vec<f64> = (0..n)
+            .map(|i| {
+                keep.iter()
+                    .zip(&sol.beta)
+                    .map(|(&c, b)| b * phi[(i, c)])
+                    .sum()
+            })
+            .collect();
+        errors += dropped
+            .iter()
+            .filter(|p| !p.predicted(&f, qp.sigma))
+            .count();
+    }
+    Ok(errors)
+}
+
+/// Chooses `ε*` among `α_l ε`: fewest errors, ties to the candidate closest to `ε`.
+pub(crate) fn recalibrate(
+    xs: &[Vec<f64>],
+    pairs: &[Pair],
+    best: usize,
+    epsilon: f64,
+    rbf: Rbf,
+    qp: &QpParams,
+) -> Result<Recalibration, GlispError> {
+    let grid = alpha_grid();
+    let mut errors = Vec::with_capacity(grid.len());
+    let mut chosen = 0;
+    for (l, a) in grid.iter().enumerate() {
+        let e = loo_errors(xs, pairs, best, a * epsilon, rbf, qp)?;
+        errors.push(e);
+        let closer = (a - 1.0).abs() < (grid[chosen] - 1.0).abs();
+        if e < errors[chosen] || (e == errors[chosen] && closer) {
+            chosen = l;
+        }
+    }
+    Ok(Recalibration {
+        samples: xs.len(),
+        epsilon_before: epsilon,
+        epsilon_after: grid[chosen] * epsilon,
+        errors,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimizer::Preference;
+
+    #[test]
+    fn grid_is_the_papers() {
+        let a = alpha_grid();
+        for (l, v) in a.iter().enumerate() {
+            let expect = 10f64.powf(-1.0 + 0.2 * l as f64);
+            assert!((v - expect).abs() < 1e-12 * expect, "l={} {v}", l + 1);
+        }
+        assert!(a.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    fn qp() -> QpParams {
+        QpParams {
+            lambda: 1e-6,
+            sigma: 1.0 / 15.0,
+            best_pair_weight: 10.0,
+            max_iter: 100,
+            epsilon: 1.0,
+        }
+    }
+
+    /// Samples of f(x) = x² in 1-D, answers as the query protocol makes them.
+    fn problem() -> (Vec<Vec<f64>>, Vec<Pair>, usize) {
+        let xs: Vec<Vec<f64>> = [-0.9, 0.8, -0.3, 0.5, 0.1, -0.6, 0.95]
+            .iter()
+            .map(|&x| vec![x])
+            .collect();
+        let f = |i: usize| xs[i][0] * xs[i][0];
+        let mut best = 0;
+        let mut pairs = Vec::new();
+        for k in 1..xs.len() {
+            let preference = Preference::from_values(f(k), f(best), 1e-4);
+            pairs.push(Pair {
+                first: k,
+                second: best,
+                preference,
+            });
+            if preference == Preference::Better {
+                best = k;
+            }
+        }
+        (xs, pairs, best)
+    }
+
+    #[test]
+    fn chooses_the_fewest_errors_with_ties_to_the_current_epsilon() {
+        let (xs, pairs, best) = problem();
+        let r = recalibrate(&xs, &pairs, best, 1.0, Rbf::InverseQuadratic, &qp()).unwrap();
+        assert_eq!(r.errors.len(), 10);
+        let min = *r.errors.iter().min().unwrap();
+        let grid = alpha_grid();
+        let l = grid.iter().position(|&a| a == r.epsilon_after).unwrap();
+        assert_eq!(r.errors[l], min);
+        for (j, &e) in r.errors.iter().enumerate() {
+            if e == min {
+                assert!((grid[j] - 1.0).abs() >= (grid[l] - 1.0).abs());
+            }
+        }
+        // Recomputing one candidate by hand gives the recorded count.
+        let e3 = loo_errors(&xs, &pairs, best, grid[2], Rbf::InverseQuadratic, &qp()).unwrap();
+        assert_eq!(e3, r.errors[2]);
+    }
+
+    #[test]
+    fn candidates_scale_the_current_epsilon() {
+        let (xs, pairs, best) = problem();
+        let r = recalibrate(&xs, &pairs, best, 3.0, Rbf::InverseQuadratic, &qp()).unwrap();
+        let ratio = r.epsilon_after / 3.0;
+        assert!(alpha_grid().iter().any(|a| (a - ratio).abs() < 1e-12));
+        let e0 = loo_errors(&xs, &pairs, best, 0.3, Rbf::InverseQuadratic, &qp()).unwrap();
+        assert_eq!(e0, r.errors[0]);
+    }
+
+    #[test]
+    fn loo_counts_a_wrong_prediction() {
+        // Two samples only: dropping the non-best one leaves no answers, so β = 0 and the
+        // surrogate predicts "as good" for a strict answer: one error.
+        let xs = vec![vec![0.0], vec![1.0]];
+        let pairs = [Pair {
+            first: 1,
+            second: 0,
+            preference: Preference::Worse,
+        }];
+        let e = loo_errors(&xs, &pairs, 0, 1.0, Rbf::InverseQuadratic, &qp()).unwrap();
+        assert_eq!(e, 1);
+    }
+}

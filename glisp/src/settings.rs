@@ -1,0 +1,259 @@
+//! Settings of the optimiser, their documented defaults (the paper's and `../shared/spec/glisp.md`)
+//! and their validation.
+
+use crate::{GlispError, LinearConstraints};
+use serde::{Deserialize, Serialize};
+
+/// The radial basis function `φ` of the surrogate `Ĵ(θ) = Σ βᵢ φ(ε‖θ − θᵢ‖)`.
+///
+/// # Examples
+/// ```
+/// use glis::Rbf;
+/// assert_eq!(Rbf::InverseQuadratic.phi(0.0), 1.0);
+/// assert!((Rbf::Gaussian.phi(1.0) - (-1.0f64).exp()).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Rbf {
+    /// `φ(r) = 1 / (1 + r²)` (the paper's choice and the default).
+    #[default]
+    InverseQuadratic,
+    /// `φ(r) = exp(−r²)`.
+    Gaussian,
+    /// `φ(r) = 1 / √(1 + r²)`.
+    InverseMultiquadric,
+}
+
+impl Rbf {
+    /// `φ` as a function of `r² = ε² ‖θ − θᵢ‖²`.
+    #[inline]
+    pub fn phi(self, r2: f64) -> f64 {
+        match self {
+            Rbf::InverseQuadratic => 1.0 / (1.0 + r2),
+            Rbf::Gaussian => (-r2).exp(),
+            Rbf::InverseMultiquadric => 1.0 / (1.0 + r2).sqrt(),
+        }
+    }
+}
+
+/// Particle swarm settings for minimising the acquisition (scaled units).
+///
+/// The search stops after `max_iterations` sweeps, or earlier when the swarm's best value
+/// has not improved by more than `stall_tolerance` for `stall_iterations` sweeps; then, if
+/// `polish` is set, a compass search refines the best particle. Chosen by the benchmark in
+/// the README.
+///
+/// # Examples
+/// ```
+/// let pso = glis::PsoSettings::default();
+/// assert_eq!(pso.particles, 20);
+/// assert!(pso.polish);
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PsoSettings {
+    /// Number of particles (default 20).
+    pub particles: usize,
+    /// Maximum number of sweeps (default 100).
+    pub max_iterations: usize,
+    /// Sweeps without improvement before stopping (default 10).
+    pub stall_iterations: usize,
+    /// Improvement below which a sweep counts as stalled (default 1e−9).
+    pub stall_tolerance: f64,
+    /// Inertia weight ω (default 0.5, as pyswarm).
+    pub inertia: f64,
+    /// Attraction to the particle's own best φ_p (default 0.5).
+    pub cognitive: f64,
+    /// Attraction to the swarm's best φ_g (default 0.5).
+    pub social: f64,
+    /// Refine the best particle with a compass search (default true).
+    pub polish: bool,
+}
+
+impl Default for PsoSettings {
+    fn default() -> Self {
+        PsoSettings {
+            particles: 20,
+            max_iterations: 100,
+            stall_iterations: 10,
+            stall_tolerance: 1e-9,
+            inertia: 0.5,
+            cognitive: 0.5,
+            social: 0.5,
+            polish: true,
+        }
+    }
+}
+
+/// Settings of [`crate::Glisp`]. `Default` gives the paper's values (Table I) and the
+/// spec's defaults.
+///
+/// # Examples
+/// ```
+/// let s = glis::Settings { budget: 20, ..Default::default() };
+/// assert_eq!(s.initial_samples(3), 6); // 2·n when unset
+/// assert!((s.sigma_value() - 1.0 / 20.0).abs() < 1e-15);
+/// assert!(s.validate(3).is_ok());
+/// assert!(glis::Settings { budget: 1, ..Default::default() }.validate(3).is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// `N`: number of tested parameter sets (samples); `N − 1` answers. Default 15.
+    pub budget: usize,
+    /// `N̄`: number of initial Latin hypercube samples; `None` means `2·n`.
+    pub initial: Option<usize>,
+    /// `δ_E`: exploration weight (default 0.5).
+    pub delta_e: f64,
+    /// RBF `φ` (default inverse quadratic).
+    pub rbf: Rbf,
+    /// Initial shape parameter `ε` (default 1).
+    pub epsilon: f64,
+    /// `λ`: ridge weight on `β` in the QP (default 1e−6).
+    pub lambda: f64,
+    /// `σ`: separation of preferences in the QP; `None` means `1/N`.
+    pub sigma: Option<f64>,
+    /// `c_h` of slacks of pairs that contain the current best (default 10; others 1).
+    pub best_pair_weight: f64,
+    /// Recalibrate `ε` by leave-one-out cross-validation at the sample counts `I` (default true).
+    pub recalibrate: bool,
+    /// Seed of the random generator (default 0).
+    pub seed: u64,
+    /// Random Latin hypercubes among which the maximin one is kept (default 20).
+    pub lhs_designs: usize,
+    /// `ρ`: penalty weight of known-constraint violation in the acquisition (default 1000).
+    pub penalty: f64,
+    /// Clarabel's iteration limit for the QP (default 100).
+    pub qp_max_iter: u32,
+    /// A new sample never lies closer than this (scaled units) to an existing one (default 1e−6).
+    pub min_distance: f64,
+    /// Known linear constraints `Aθ ≤ b` (unscaled units).
+    pub linear: Option<LinearConstraints>,
+    /// Particle swarm of the acquisition search.
+    pub pso: PsoSettings,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            budget: 15,
+            initial: None,
+            delta_e: 0.5,
+            rbf: Rbf::InverseQuadratic,
+            epsilon: 1.0,
+            lambda: 1e-6,
+            sigma: None,
+            best_pair_weight: 10.0,
+            recalibrate: true,
+            seed: 0,
+            lhs_designs: 20,
+            penalty: 1000.0,
+            qp_max_iter: 100,
+            min_distance: 1e-6,
+            linear: None,
+            pso: PsoSettings::default(),
+        }
+    }
+}
+
+fn bad(field: &'static str, value: f64, reason: &'static str) -> GlispError {
+    GlispError::InvalidSetting {
+        field,
+        value,
+        reason,
+    }
+}
+
+fn check_nonneg(field: &'static str, v: f64) -> Result<(), GlispError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be finite and ≥ 0"))
+    }
+}
+
+fn check_pos(field: &'static str, v: f64) -> Result<(), GlispError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be finite and > 0"))
+    }
+}
+
+impl Settings {
+    /// `N̄` for a problem of dimension `dim`.
+    pub fn initial_samples(&self, dim: usize) -> usize {
+        self.initial.unwrap_or(2 * dim)
+    }
+
+    /// `σ` (`1/N` unless set).
+    pub fn sigma_value(&self) -> f64 {
+        self.sigma.unwrap_or(1.0 / self.budget.max(1) as f64)
+    }
+
+    /// The sample counts at which `ε` is recalibrated, eq. (I_set):
+    /// `{N̄, N̄ + ⌊(N−N̄)/4⌋, N̄ + ⌊(N−N̄)/2⌋, N̄ + ⌊3(N−N̄)/4⌋}` (sorted, without repeats).
+    ///
+    /// # Examples
+    /// ```
+    /// let s = glis::Settings { budget: 15, initial: Some(6), ..Default::default() };
+    /// assert_eq!(s.recalibration_points(3), vec![6, 8, 10, 12]);
+    /// ```
+    pub fn recalibration_points(&self, dim: usize) -> Vec<usize> {
+        let nb = self.initial_samples(dim);
+        let n = self.budget;
+        let r = n.saturating_sub(nb);
+        let mut v = vec![nb, nb + r / 4, nb + r / 2, nb + 3 * r / 4];
+        v.dedup();
+        v
+    }
+
+    /// Checks every field for a problem of dimension `dim`.
+    ///
+    /// # Errors
+    /// [`GlispError::InvalidSetting`] naming the field, or an error of the linear constraints.
+    pub fn validate(&self, dim: usize) -> Result<(), GlispError> {
+        if self.budget < 2 {
+            return Err(bad("budget", self.budget as f64, "must be ≥ 2"));
+        }
+        let nb = self.initial_samples(dim);
+        if nb < 2 || nb > self.budget {
+            return Err(bad("initial", nb as f64, "must be in [2, budget]"));
+        }
+        check_nonneg("delta_e", self.delta_e)?;
+        check_pos("epsilon", self.epsilon)?;
+        check_nonneg("lambda", self.lambda)?;
+        check_pos("sigma", self.sigma_value())?;
+        check_pos("best_pair_weight", self.best_pair_weight)?;
+        if self.lhs_designs == 0 {
+            return Err(bad("lhs_designs", 0.0, "must be ≥ 1"));
+        }
+        check_nonneg("penalty", self.penalty)?;
+        if self.qp_max_iter == 0 {
+            return Err(bad("qp_max_iter", 0.0, "must be ≥ 1"));
+        }
+        check_nonneg("min_distance", self.min_distance)?;
+        if self.min_distance >= 1.0 {
+            return Err(bad("min_distance", self.min_distance, "must be < 1"));
+        }
+        let p = &self.pso;
+        if p.particles < 2 {
+            return Err(bad("pso.particles", p.particles as f64, "must be ≥ 2"));
+        }
+        if p.max_iterations == 0 {
+            return Err(bad("pso.max_iterations", 0.0, "must be ≥ 1"));
+        }
+        if p.stall_iterations == 0 {
+            return Err(bad("pso.stall_iterations", 0.0, "must be ≥ 1"));
+        }
+        check_nonneg("pso.stall_tolerance", p.stall_tolerance)?;
+        check_nonneg("pso.inertia", p.inertia)?;
+        check_nonneg("pso.cognitive", p.cognitive)?;
+        check_nonneg("pso.social", p.social)?;
+        if let Some(l) = &self.linear {
+            l.validate(dim)?;
+        }
+        Ok(())
+    }
+}
