@@ -5,9 +5,24 @@
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
+// Joint-space math indexes several 6-arrays by the joint number.
+#![allow(clippy::needless_range_loop)]
 
+pub mod client;
+pub mod control;
+pub mod dashboard;
 mod error;
 pub mod kinematics;
 pub mod protocol;
+#[cfg(feature = "sim")]
+pub mod sim;
 
 pub use error::{Error, ProtocolError, Result};
+
+/// Controller constants shared by the client side and the simulator.
+pub(crate) mod sim_consts {
+    /// runtime_state PLAYING.
+    pub const PLAYING: u32 = 2;
+    /// One 500 Hz controller cycle (s).
+    pub const DT_S: f64 = 0.002;
+}

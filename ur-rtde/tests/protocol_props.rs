@@ -179,9 +179,8 @@ proptest! {
         let mut fb = FrameBuffer::default();
         fb.push(&bytes);
         for _ in 0..bytes.len() + 1 {
-            match fb.next_request(v) {
-                Ok(None) => break,
-                Ok(Some(_)) | Err(_) => {}
+            if let Ok(None) = fb.next_request(v) {
+                break;
             }
         }
         prop_assert!(fb.pending() <= bytes.len());

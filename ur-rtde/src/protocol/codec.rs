@@ -620,10 +620,13 @@ impl Reply {
     }
 }
 
+/// A complete frame: type byte, payload, bytes consumed.
+pub type Frame<'a> = (u8, &'a [u8], usize);
+
 /// Cuts the next complete frame off the front of `buf`: `Ok(None)` means "need more bytes",
 /// `Ok(Some((ptype, payload, consumed)))` a whole frame. A `size` below 3 is a framing error
 /// after which the stream cannot be resynchronised.
-pub fn split_frame(buf: &[u8]) -> Result<Option<(u8, &[u8], usize)>, ProtocolError> {
+pub fn split_frame(buf: &[u8]) -> Result<Option<Frame<'_>>, ProtocolError> {
     let (Some(&a), Some(&b)) = (buf.first(), buf.get(1)) else {
         return Ok(None);
     };

@@ -11,8 +11,9 @@ mod session;
 mod types;
 
 pub use codec::{
-    decode_reply, decode_request, ptype, split_frame, ControllerVersion, FrameBuffer, MessageLevel,
-    Reply, Request, SetupType, TextMessage, Version, HEADER_LEN, MAX_NAMES_LEN, MAX_PACKAGE_LEN,
+    decode_reply, decode_request, ptype, split_frame, ControllerVersion, Frame, FrameBuffer,
+    MessageLevel, Reply, Request, SetupType, TextMessage, Version, HEADER_LEN, MAX_NAMES_LEN,
+    MAX_PACKAGE_LEN,
 };
 pub use fields::{
     input_field_type, output_field_type, Register, INPUT_FIELDS, OUTPUT_FIELDS,

@@ -1,0 +1,74 @@
+//! `ur-rtde-sim`: runs the UR5e controller simulator until killed or `--duration` passes.
+//!
+//! ```text
+//! ur-rtde-sim [--host 127.0.0.1] [--rtde-port 30004] [--dashboard-port 29999]
+//!             [--script-port 30003] [--duration SECONDS] [--lockstep]
+//! ```
+
+use std::process::ExitCode;
+use std::time::Duration;
+use ur_rtde::sim::{SimConfig, Simulator};
+
+fn parse(args: &[String]) -> Result<SimConfig, String> {
+    let mut cfg = SimConfig::default();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut val = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value"))
+        };
+        let port =
+            |name: &str, v: String| v.parse::<u16>().map_err(|e| format!("{name} {v:?}: {e}"));
+        match a.as_str() {
+            "--host" => {
+                let v = val("--host")?;
+                cfg.host = v.parse().map_err(|e| format!("--host {v:?}: {e}"))?;
+            }
+            "--rtde-port" => cfg.rtde_port = port(a, val(a)?)?,
+            "--dashboard-port" => cfg.dashboard_port = port(a, val(a)?)?,
+            "--script-port" => cfg.script_port = port(a, val(a)?)?,
+            "--duration" => {
+                let v = val(a)?;
+                let s: f64 = v.parse().map_err(|e| format!("--duration {v:?}: {e}"))?;
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(format!("--duration {s} must be a positive number of seconds"));
+                }
+                cfg.duration = Some(Duration::from_secs_f64(s));
+            }
+            "--lockstep" => cfg.lockstep = true,
+            "-h" | "--help" => {
+                return Err("usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep]".into())
+            }
+            other => return Err(format!("unknown argument {other:?}")),
+        }
+    }
+    Ok(cfg)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cfg = match parse(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match Simulator::start(cfg) {
+        Ok(sim) => {
+            println!(
+                "ur-rtde-sim: RTDE {} dashboard {} script {}",
+                sim.rtde_addr(),
+                sim.dashboard_addr(),
+                sim.script_addr()
+            );
+            sim.wait();
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

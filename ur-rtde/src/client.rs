@@ -1,0 +1,546 @@
+//! A blocking RTDE client over `std::net::TcpStream` with explicit timeouts, built on the
+//! sans-IO [`ClientSession`].
+
+use std::collections::VecDeque;
+use std::io::{Read, Write};
+use std::net::{TcpStream, ToSocketAddrs};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+use crate::protocol::{
+    ClientSession, ControllerVersion, Event, InputRecipe, OutputRecipe, TextMessage, Value, Version,
+};
+
+/// Client settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClientConfig {
+    /// Timeout of the TCP connect.
+    pub connect_timeout: Duration,
+    /// Timeout of every reply and of every data package.
+    pub timeout: Duration,
+}
+
+impl Default for ClientConfig {
+    /// 2 s connect, 1 s for replies and data.
+    fn default() -> Self {
+        ClientConfig {
+            connect_timeout: Duration::from_secs(2),
+            timeout: Duration::from_secs(1),
+        }
+    }
+}
+
+/// One received data package, with its recipe.
+///
+/// # Examples
+/// ```
+/// use std::sync::Arc;
+/// use ur_rtde::client::State;
+/// use ur_rtde::protocol::{OutputRecipe, Value};
+/// let recipe = Arc::new(OutputRecipe::for_names(1, &["timestamp", "runtime_state"], 500.0)?);
+/// let s = State::new(recipe, vec![Value::Double(0.004), Value::Uint32(2)]);
+/// assert_eq!(s.f64("timestamp")?, 0.004);
+/// assert_eq!(s.u32("runtime_state")?, 2);
+/// assert!(s.f64("actual_q").is_err());
+/// assert_eq!(s.robot_state().runtime_state, Some(2));
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    recipe: Arc<OutputRecipe>,
+    values: Vec<Value>,
+}
+
+/// The common fields of a state, when they are in the recipe.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RobotState {
+    /// Controller time (s).
+    pub timestamp: Option<f64>,
+    /// Joint positions (rad).
+    pub actual_q: Option<[f64; 6]>,
+    /// Joint speeds (rad/s).
+    pub actual_qd: Option<[f64; 6]>,
+    /// Target joint positions (rad).
+    pub target_q: Option<[f64; 6]>,
+    /// Flange pose in base (x, y, z m; rotation vector rad).
+    pub actual_tcp_pose: Option<[f64; 6]>,
+    /// robot_mode (7 = RUNNING).
+    pub robot_mode: Option<i32>,
+    /// safety_mode (1 = NORMAL).
+    pub safety_mode: Option<i32>,
+    /// runtime_state (2 = PLAYING).
+    pub runtime_state: Option<u32>,
+    /// robot_status_bits.
+    pub robot_status_bits: Option<u32>,
+    /// safety_status_bits.
+    pub safety_status_bits: Option<u32>,
+}
+
+impl State {
+    /// A state from a recipe and its values.
+    pub fn new(recipe: Arc<OutputRecipe>, values: Vec<Value>) -> State {
+        State { recipe, values }
+    }
+
+    /// The recipe.
+    pub fn recipe(&self) -> &OutputRecipe {
+        &self.recipe
+    }
+
+    /// All values in recipe order.
+    pub fn values(&self) -> &[Value] {
+        &self.values
+    }
+
+    /// A value by field name.
+    pub fn get(&self, name: &str) -> Option<&Value> {
+        self.recipe.index_of(name).and_then(|i| self.values.get(i))
+    }
+
+    fn need(&self, name: &str) -> Result<&Value> {
+        self.get(name).ok_or_else(|| Error::MissingField {
+            name: name.to_owned(),
+        })
+    }
+
+    /// A `DOUBLE` field.
+    pub fn f64(&self, name: &str) -> Result<f64> {
+        match self.need(name)? {
+            Value::Double(v) => Ok(*v),
+            v => Err(Error::FieldType {
+                name: name.to_owned(),
+                expected: "DOUBLE",
+                actual: v.field_type(),
+            }),
+        }
+    }
+
+    /// A `VECTOR6D` field.
+    pub fn vector6(&self, name: &str) -> Result<[f64; 6]> {
+        match self.need(name)? {
+            Value::Vector6d(v) => Ok(*v),
+            v => Err(Error::FieldType {
+                name: name.to_owned(),
+                expected: "VECTOR6D",
+                actual: v.field_type(),
+            }),
+        }
+    }
+
+    /// An `INT32` field.
+    pub fn i32(&self, name: &str) -> Result<i32> {
+        match self.need(name)? {
+            Value::Int32(v) => Ok(*v),
+            v => Err(Error::FieldType {
+                name: name.to_owned(),
+                expected: "INT32",
+                actual: v.field_type(),
+            }),
+        }
+    }
+
+    /// A `UINT32` field.
+    pub fn u32(&self, name: &str) -> Result<u32> {
+        match self.need(name)? {
+            Value::Uint32(v) => Ok(*v),
+            v => Err(Error::FieldType {
+                name: name.to_owned(),
+                expected: "UINT32",
+                actual: v.field_type(),
+            }),
+        }
+    }
+
+    /// The common fields that are present.
+    pub fn robot_state(&self) -> RobotState {
+        RobotState {
+            timestamp: self.f64("timestamp").ok(),
+            actual_q: self.vector6("actual_q").ok(),
+            actual_qd: self.vector6("actual_qd").ok(),
+            target_q: self.vector6("target_q").ok(),
+            actual_tcp_pose: self.vector6("actual_TCP_pose").ok(),
+            robot_mode: self.i32("robot_mode").ok(),
+            safety_mode: self.i32("safety_mode").ok(),
+            runtime_state: self.u32("runtime_state").ok(),
+            robot_status_bits: self.u32("robot_status_bits").ok(),
+            safety_status_bits: self.u32("safety_status_bits").ok(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+struct Setup {
+    outputs: Option<(Vec<String>, f64)>,
+    inputs: Vec<Vec<String>>,
+    started: bool,
+}
+
+/// A blocking RTDE client.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::client::{ClientConfig, RtdeClient};
+/// use ur_rtde::protocol::Value;
+/// use ur_rtde::sim::{SimConfig, Simulator};
+/// let sim = Simulator::start(SimConfig::ephemeral())?;
+/// let mut c = RtdeClient::connect("127.0.0.1", sim.rtde_addr().port(), ClientConfig::default())?;
+/// assert_eq!(c.controller_version().major, 5);
+/// c.setup_outputs(&["timestamp", "input_int_register_30"], 500.0)?;
+/// let inputs = c.setup_inputs(&["input_int_register_30"])?;
+/// assert_eq!(inputs.id, 1);
+/// c.start()?;
+/// c.send(&inputs, &[Value::Int32(42)])?;
+/// let mut seen = 0;
+/// for _ in 0..50 {
+///     seen = c.receive()?.i32("input_int_register_30")?;
+///     if seen == 42 { break; }
+/// }
+/// assert_eq!(seen, 42);
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct RtdeClient {
+    host: String,
+    port: u16,
+    config: ClientConfig,
+    stream: TcpStream,
+    session: ClientSession,
+    buf: Vec<u8>,
+    texts: VecDeque<TextMessage>,
+    data: VecDeque<Vec<Value>>,
+    replies: VecDeque<Event>,
+    recipe: Option<Arc<OutputRecipe>>,
+    inputs: Vec<InputRecipe>,
+    controller: ControllerVersion,
+    setup: Setup,
+}
+
+fn open(host: &str, port: u16, config: &ClientConfig) -> Result<TcpStream> {
+    let ctx = format!("connect {host}:{port}");
+    let addrs = (host, port)
+        .to_socket_addrs()
+        .map_err(|e| Error::io(ctx.clone(), e, config.connect_timeout))?;
+    let mut last = None;
+    for a in addrs {
+        match TcpStream::connect_timeout(&a, config.connect_timeout) {
+            Ok(s) => {
+                s.set_nodelay(true)
+                    .map_err(|e| Error::io(ctx.clone(), e, config.timeout))?;
+                s.set_write_timeout(Some(config.timeout))
+                    .map_err(|e| Error::io(ctx.clone(), e, config.timeout))?;
+                return Ok(s);
+            }
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(Error::io(
+        ctx,
+        last.unwrap_or_else(|| std::io::Error::other("no address")),
+        config.connect_timeout,
+    ))
+}
+
+impl RtdeClient {
+    /// Connects, negotiates protocol v2 (falling back to v1) and reads the controller version.
+    pub fn connect(host: &str, port: u16, config: ClientConfig) -> Result<RtdeClient> {
+        let stream = open(host, port, &config)?;
+        let mut c = RtdeClient {
+            host: host.to_owned(),
+            port,
+            config,
+            stream,
+            session: ClientSession::new(),
+            buf: vec![0; 65536],
+            texts: VecDeque::new(),
+            data: VecDeque::new(),
+            replies: VecDeque::new(),
+            recipe: None,
+            inputs: Vec::new(),
+            controller: ControllerVersion {
+                major: 0,
+                minor: 0,
+                bugfix: 0,
+                build: 0,
+            },
+            setup: Setup::default(),
+        };
+        c.handshake()?;
+        Ok(c)
+    }
+
+    fn handshake(&mut self) -> Result<()> {
+        let mut accepted = false;
+        for v in [Version::V2, Version::V1] {
+            self.session.request_protocol_version(v)?;
+            self.flush()?;
+            if let Event::ProtocolVersion { accepted: a, .. } =
+                self.wait_reply("protocol version")?
+            {
+                if a {
+                    accepted = true;
+                    break;
+                }
+            }
+        }
+        if !accepted {
+            return Err(Error::VersionRefused);
+        }
+        self.session.get_controller_version()?;
+        self.flush()?;
+        if let Event::ControllerVersion(v) = self.wait_reply("controller version")? {
+            self.controller = v;
+        }
+        Ok(())
+    }
+
+    /// The protocol version in force.
+    pub fn version(&self) -> Version {
+        self.session.version()
+    }
+
+    /// The controller version.
+    pub fn controller_version(&self) -> ControllerVersion {
+        self.controller
+    }
+
+    /// The output recipe, once set up.
+    pub fn output_recipe(&self) -> Option<&OutputRecipe> {
+        self.recipe.as_deref()
+    }
+
+    /// The input recipes set up on this connection, in setup order.
+    pub fn input_recipes(&self) -> &[InputRecipe] {
+        &self.inputs
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        let bytes = self.session.take_transmit();
+        if bytes.is_empty() {
+            return Ok(());
+        }
+        self.stream.write_all(&bytes).map_err(|e| {
+            Error::io(
+                format!("send to {}:{}", self.host, self.port),
+                e,
+                self.config.timeout,
+            )
+        })
+    }
+
+    /// Reads once (until `deadline`) and feeds the session.
+    fn pump(&mut self, deadline: Instant, waiting_for: &str) -> Result<()> {
+        let now = Instant::now();
+        if now >= deadline {
+            return Err(Error::Timeout {
+                waiting_for: waiting_for.to_owned(),
+                timeout_s: self.config.timeout.as_secs_f64(),
+            });
+        }
+        let _ = self
+            .stream
+            .set_read_timeout(Some((deadline - now).max(Duration::from_micros(100))));
+        let n = match self.stream.read(&mut self.buf) {
+            Ok(0) => {
+                return Err(Error::Closed {
+                    context: format!("waiting for {waiting_for}"),
+                })
+            }
+            Ok(n) => n,
+            Err(e) => {
+                return Err(Error::io(
+                    format!("waiting for {waiting_for}"),
+                    e,
+                    self.config.timeout,
+                ))
+            }
+        };
+        let r = self
+            .session
+            .handle_bytes(self.buf.get(..n).unwrap_or_default());
+        self.drain_events();
+        r.map_err(Error::from)
+    }
+
+    fn drain_events(&mut self) {
+        // Text and data are queued; replies are left to `wait_reply`.
+        let mut keep = VecDeque::new();
+        while let Some(ev) = self.session.poll_event() {
+            match ev {
+                Event::Text(m) => self.texts.push_back(m),
+                Event::Data(v) => self.data.push_back(v),
+                other => keep.push_back(other),
+            }
+        }
+        for ev in keep {
+            self.replies.push_back(ev);
+        }
+    }
+
+    fn wait_reply(&mut self, what: &str) -> Result<Event> {
+        let deadline = Instant::now() + self.config.timeout;
+        loop {
+            if let Some(ev) = self.replies.pop_front() {
+                return Ok(ev);
+            }
+            self.pump(deadline, what)?;
+        }
+    }
+
+    /// Sets up the output recipe at `frequency_hz` (0 < f ≤ 500; ignored in v1).
+    /// `NOT_FOUND` fields give [`Error::NotFound`] naming them.
+    pub fn setup_outputs(&mut self, names: &[&str], frequency_hz: f64) -> Result<OutputRecipe> {
+        if !(frequency_hz.is_finite() && frequency_hz > 0.0 && frequency_hz <= 500.0) {
+            return Err(Error::InvalidFrequency {
+                value: frequency_hz,
+            });
+        }
+        self.session.setup_outputs(names, frequency_hz)?;
+        self.flush()?;
+        match self.wait_reply("output setup reply")? {
+            Event::Outputs(r) => {
+                self.recipe = Some(Arc::new(r.clone()));
+                self.setup.outputs = Some((
+                    names.iter().map(|s| (*s).to_owned()).collect(),
+                    frequency_hz,
+                ));
+                Ok(r)
+            }
+            ev => Err(rejection(ev)),
+        }
+    }
+
+    /// Sets up an input recipe. `NOT_FOUND`/`IN_USE` fields give typed errors naming them.
+    pub fn setup_inputs(&mut self, names: &[&str]) -> Result<InputRecipe> {
+        self.session.setup_inputs(names)?;
+        self.flush()?;
+        match self.wait_reply("input setup reply")? {
+            Event::Inputs(r) => {
+                self.inputs.push(r.clone());
+                self.setup
+                    .inputs
+                    .push(names.iter().map(|s| (*s).to_owned()).collect());
+                Ok(r)
+            }
+            ev => Err(rejection(ev)),
+        }
+    }
+
+    /// Starts streaming.
+    pub fn start(&mut self) -> Result<()> {
+        self.session.start()?;
+        self.flush()?;
+        match self.wait_reply("start reply")? {
+            Event::Started { accepted: true } => {
+                self.setup.started = true;
+                Ok(())
+            }
+            _ => Err(Error::Refused { request: "start" }),
+        }
+    }
+
+    /// Pauses streaming (data already in flight is dropped).
+    pub fn pause(&mut self) -> Result<()> {
+        self.session.pause()?;
+        self.flush()?;
+        match self.wait_reply("pause reply")? {
+            Event::Paused { accepted: true } => {
+                self.setup.started = false;
+                self.data.clear();
+                Ok(())
+            }
+            _ => Err(Error::Refused { request: "pause" }),
+        }
+    }
+
+    /// The next data package (waits at most the timeout).
+    pub fn receive(&mut self) -> Result<State> {
+        let deadline = Instant::now() + self.config.timeout;
+        loop {
+            if let Some(values) = self.data.pop_front() {
+                let recipe = self.recipe.clone().ok_or_else(|| Error::MissingField {
+                    name: "output recipe".into(),
+                })?;
+                return Ok(State::new(recipe, values));
+            }
+            self.pump(deadline, "data package")?;
+        }
+    }
+
+    /// The newest data package: whatever is buffered is skipped; returns the skipped count too.
+    pub fn receive_latest(&mut self) -> Result<(State, usize)> {
+        let first = self.receive()?;
+        let skipped = self.data.len();
+        match self.data.pop_back() {
+            Some(values) => {
+                self.data.clear();
+                Ok((State::new(first.recipe, values), skipped))
+            }
+            None => Ok((first, 0)),
+        }
+    }
+
+    /// Sends input values for `recipe`.
+    pub fn send(&mut self, recipe: &InputRecipe, values: &[Value]) -> Result<()> {
+        self.session.send_inputs(recipe.id, values)?;
+        self.flush()
+    }
+
+    /// Sends a text message to the controller log.
+    pub fn send_text(&mut self, message: TextMessage) -> Result<()> {
+        self.session.send_text(message)?;
+        self.flush()
+    }
+
+    /// Text messages received so far (they can arrive at any time).
+    pub fn take_messages(&mut self) -> Vec<TextMessage> {
+        self.texts.drain(..).collect()
+    }
+
+    /// Opens a new connection and repeats the handshake, the recipes (same order, so the
+    /// same ids) and `start` if it was started.
+    pub fn reconnect(&mut self) -> Result<()> {
+        let setup = std::mem::take(&mut self.setup);
+        self.stream = open(&self.host, self.port, &self.config)?;
+        self.session = ClientSession::new();
+        self.data.clear();
+        self.replies.clear();
+        self.recipe = None;
+        self.inputs.clear();
+        self.handshake()?;
+        if let Some((names, f)) = &setup.outputs {
+            let n: Vec<&str> = names.iter().map(String::as_str).collect();
+            self.setup_outputs(&n, *f)?;
+        }
+        for names in &setup.inputs {
+            let n: Vec<&str> = names.iter().map(String::as_str).collect();
+            self.setup_inputs(&n)?;
+        }
+        if setup.started {
+            self.start()?;
+        }
+        Ok(())
+    }
+
+    /// Pauses (if started) and closes.
+    pub fn disconnect(mut self) -> Result<()> {
+        if self.setup.started {
+            self.pause()?;
+        }
+        let _ = self.stream.shutdown(std::net::Shutdown::Both);
+        Ok(())
+    }
+}
+
+fn rejection(ev: Event) -> Error {
+    match ev {
+        Event::SetupRejected {
+            not_found, in_use, ..
+        } if !not_found.is_empty() => {
+            let _ = in_use;
+            Error::NotFound { fields: not_found }
+        }
+        Event::SetupRejected { in_use, .. } => Error::InUse { fields: in_use },
+        _ => Error::Refused { request: "setup" },
+    }
+}

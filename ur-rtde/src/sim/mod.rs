@@ -1,0 +1,438 @@
+//! A UR5e controller stand-in: RTDE server (30004), dashboard (29999) and script port
+//! (30003), for tests, demos and the ur_rtde interoperability check.
+//!
+//! The clock ticks at 500 Hz (`timestamp` in steps of 0.002 s). In real-time mode a clock
+//! thread sleeps to each cycle's deadline; when it falls behind it integrates the missed cycles
+//! and streams only the newest state (skipping, never bursting). In *lockstep* mode the clock
+//! advances one cycle per input data package received, so a client that answers every state
+//! runs faster than real time.
+//!
+//! The script port does not interpret URScript: it recognises our control program
+//! ([`crate::control::script`]) and ur_rtde's `rtde_control` script and emulates their
+//! register protocols.
+
+mod dashboard;
+mod robot;
+mod rtde;
+mod script;
+
+use std::f64::consts::FRAC_PI_2;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, TcpListener};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+pub use robot::{mode, runtime, SimCounters, Snapshot, DT_S};
+
+use crate::error::{Error, Result};
+use crate::kinematics::{JointLimits, Joints};
+use crate::protocol::ControllerVersion;
+use robot::Robot;
+
+/// Simulator settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Address to bind (a loopback address by default).
+    pub host: IpAddr,
+    /// RTDE port (30004; 0 picks a free port).
+    pub rtde_port: u16,
+    /// Dashboard port (29999; 0 picks a free port).
+    pub dashboard_port: u16,
+    /// Script port (30003; 0 picks a free port).
+    pub script_port: u16,
+    /// Advance the clock one cycle per input package instead of in real time.
+    pub lockstep: bool,
+    /// Stop by itself after this wall-clock time.
+    pub duration: Option<Duration>,
+    /// Initial joint positions.
+    pub initial_q: Joints,
+    /// Joint limits used for motion.
+    pub limits: JointLimits,
+    /// Controller version reported by `v`.
+    pub controller_version: ControllerVersion,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            host: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            rtde_port: 30004,
+            dashboard_port: 29999,
+            script_port: 30003,
+            lockstep: false,
+            duration: None,
+            initial_q: [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0],
+            limits: JointLimits::ur5e(),
+            controller_version: ControllerVersion {
+                major: 5,
+                minor: 21,
+                bugfix: 0,
+                build: 1215,
+            },
+        }
+    }
+}
+
+impl SimConfig {
+    /// The defaults with every port 0 (free ports), for tests that run in parallel.
+    pub fn ephemeral() -> SimConfig {
+        SimConfig {
+            rtde_port: 0,
+            dashboard_port: 0,
+            script_port: 0,
+            ..SimConfig::default()
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.limits
+            .check_position("initial_q", &self.initial_q)
+            .map_err(|e| Error::SimConfig {
+                reason: e.to_string(),
+            })?;
+        let ok = |v: &Joints| v.iter().all(|x| x.is_finite() && *x > 0.0);
+        if !ok(&self.limits.vel_max) || !ok(&self.limits.acc_max) {
+            return Err(Error::SimConfig {
+                reason: "speed and acceleration limits must be finite and positive".into(),
+            });
+        }
+        if self
+            .limits
+            .pos_min
+            .iter()
+            .zip(&self.limits.pos_max)
+            .any(|(a, b)| a.partial_cmp(b) != Some(std::cmp::Ordering::Less))
+        {
+            return Err(Error::SimConfig {
+                reason: "joint position limits are inverted".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One subscriber of the state stream (an RTDE connection after `S`).
+pub(crate) struct Subscriber {
+    pub slot: Mutex<Option<Arc<Snapshot>>>,
+    pub cv: Condvar,
+    pub alive: AtomicBool,
+}
+
+pub(crate) struct Shared {
+    pub robot: Mutex<Robot>,
+    pub stop: AtomicBool,
+    pub lockstep: bool,
+    pub subscribers: Mutex<Vec<Arc<Subscriber>>>,
+    pub steps: Mutex<u64>,
+    pub steps_cv: Condvar,
+    pub latest: Mutex<Arc<Snapshot>>,
+    pub next_conn: AtomicU64,
+    pub clients: AtomicU64,
+    pub version: ControllerVersion,
+    pub deadline: Option<Instant>,
+}
+
+impl Shared {
+    pub fn robot(&self) -> MutexGuard<'_, Robot> {
+        self.robot.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    pub fn latest(&self) -> Arc<Snapshot> {
+        self.latest
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
+    }
+
+    pub fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    /// Lockstep: one more cycle may run.
+    pub fn request_step(&self) {
+        if self.lockstep {
+            let mut s = self.steps.lock().unwrap_or_else(|p| p.into_inner());
+            *s += 1;
+            self.steps_cv.notify_one();
+        }
+    }
+
+    pub fn subscribe(&self) -> Arc<Subscriber> {
+        let sub = Arc::new(Subscriber {
+            slot: Mutex::new(Some(self.latest())),
+            cv: Condvar::new(),
+            alive: AtomicBool::new(true),
+        });
+        self.subscribers
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(sub.clone());
+        sub
+    }
+
+    fn publish(&self, snap: Snapshot) {
+        let snap = Arc::new(snap);
+        *self.latest.lock().unwrap_or_else(|p| p.into_inner()) = snap.clone();
+        let mut subs = self.subscribers.lock().unwrap_or_else(|p| p.into_inner());
+        subs.retain(|s| s.alive.load(Ordering::Relaxed));
+        for s in subs.iter() {
+            *s.slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(snap.clone());
+            s.cv.notify_one();
+        }
+    }
+}
+
+/// Starts simulators.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::sim::{SimConfig, Simulator};
+/// use ur_rtde::client::{ClientConfig, RtdeClient};
+/// let sim = Simulator::start(SimConfig::ephemeral())?;
+/// let addr = sim.rtde_addr();
+/// let mut c = RtdeClient::connect(&addr.ip().to_string(), addr.port(), ClientConfig::default())?;
+/// c.setup_outputs(&["timestamp", "actual_q"], 500.0)?;
+/// c.start()?;
+/// let a = c.receive()?.f64("timestamp")?;
+/// let b = c.receive()?.f64("timestamp")?;
+/// let steps = (b - a) / 0.002;
+/// assert!(steps >= 0.999 && (steps - steps.round()).abs() < 1e-6);
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct Simulator;
+
+/// A running simulator; dropping it stops every thread.
+pub struct SimHandle {
+    shared: Arc<Shared>,
+    rtde: SocketAddr,
+    dashboard: SocketAddr,
+    script: SocketAddr,
+    threads: Vec<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for SimHandle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimHandle")
+            .field("rtde", &self.rtde)
+            .field("dashboard", &self.dashboard)
+            .field("script", &self.script)
+            .finish()
+    }
+}
+
+fn bind(host: IpAddr, port: u16, what: &str) -> Result<TcpListener> {
+    let l = TcpListener::bind((host, port))
+        .map_err(|e| Error::io(format!("bind {what} {host}:{port}"), e, Duration::ZERO))?;
+    l.set_nonblocking(true)
+        .map_err(|e| Error::io(format!("{what} listener"), e, Duration::ZERO))?;
+    Ok(l)
+}
+
+fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>> {
+    std::thread::Builder::new()
+        .name(name.to_owned())
+        .spawn(f)
+        .map_err(|e| Error::io(format!("spawn {name}"), e, Duration::ZERO))
+}
+
+/// Accepts connections until the simulator stops; each gets its own thread.
+fn accept_loop(
+    listener: TcpListener,
+    shared: Arc<Shared>,
+    handler: fn(std::net::TcpStream, Arc<Shared>),
+) {
+    while !shared.stopped() {
+        match listener.accept() {
+            Ok((stream, _)) => {
+                let _ = stream.set_nonblocking(false);
+                let _ = stream.set_nodelay(true);
+                let sh = shared.clone();
+                let _ = std::thread::Builder::new()
+                    .name("sim-conn".into())
+                    .spawn(move || handler(stream, sh));
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(5)),
+        }
+    }
+}
+
+impl Simulator {
+    /// Binds the three ports and starts the clock.
+    pub fn start(config: SimConfig) -> Result<SimHandle> {
+        config.validate()?;
+        let rtde_l = bind(config.host, config.rtde_port, "RTDE")?;
+        let dash_l = bind(config.host, config.dashboard_port, "dashboard")?;
+        let script_l = bind(config.host, config.script_port, "script")?;
+        let addr = |l: &TcpListener| {
+            l.local_addr()
+                .map_err(|e| Error::io("local address", e, Duration::ZERO))
+        };
+        let (rtde, dashboard, script) = (addr(&rtde_l)?, addr(&dash_l)?, addr(&script_l)?);
+        let robot = Robot::new(config.initial_q, config.limits);
+        let first = Arc::new(robot.s.clone());
+        let shared = Arc::new(Shared {
+            robot: Mutex::new(robot),
+            stop: AtomicBool::new(false),
+            lockstep: config.lockstep,
+            subscribers: Mutex::new(Vec::new()),
+            steps: Mutex::new(0),
+            steps_cv: Condvar::new(),
+            latest: Mutex::new(first),
+            next_conn: AtomicU64::new(1),
+            clients: AtomicU64::new(0),
+            version: config.controller_version,
+            deadline: config.duration.map(|d| Instant::now() + d),
+        });
+        let mut threads = Vec::new();
+        let sh = shared.clone();
+        threads.push(spawn("sim-clock", move || clock(sh))?);
+        let sh = shared.clone();
+        threads.push(spawn("sim-rtde", move || {
+            accept_loop(rtde_l, sh, rtde::serve)
+        })?);
+        let sh = shared.clone();
+        threads.push(spawn("sim-dashboard", move || {
+            accept_loop(dash_l, sh, dashboard::serve)
+        })?);
+        let sh = shared.clone();
+        threads.push(spawn("sim-script", move || {
+            accept_loop(script_l, sh, script::serve)
+        })?);
+        Ok(SimHandle {
+            shared,
+            rtde,
+            dashboard,
+            script,
+            threads,
+        })
+    }
+}
+
+fn clock(shared: Arc<Shared>) {
+    let period = Duration::from_secs_f64(DT_S);
+    let start = Instant::now();
+    let mut done: u64 = 0;
+    while !shared.stopped() {
+        if shared.deadline.is_some_and(|d| Instant::now() >= d) {
+            shared.stop.store(true, Ordering::Relaxed);
+            break;
+        }
+        let due = if shared.lockstep {
+            let mut steps = shared.steps.lock().unwrap_or_else(|p| p.into_inner());
+            while *steps == 0 && !shared.stopped() {
+                steps = shared
+                    .steps_cv
+                    .wait_timeout(steps, Duration::from_millis(20))
+                    .map(|(g, _)| g)
+                    .unwrap_or_else(|p| p.into_inner().0);
+            }
+            let n = *steps;
+            *steps = 0;
+            u64::from(n > 0)
+        } else {
+            let next = start + period.mul_f64((done + 1) as f64);
+            let now = Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            }
+            let elapsed = start.elapsed().as_secs_f64();
+            ((elapsed / DT_S).floor() as u64)
+                .saturating_sub(done)
+                .max(1)
+        };
+        if due == 0 {
+            continue;
+        }
+        let snap = {
+            let mut r = shared.robot();
+            for _ in 0..due {
+                r.tick();
+            }
+            if due > 1 {
+                r.counters.skipped_cycles += due - 1;
+            }
+            r.s.clone()
+        };
+        done += due;
+        shared.publish(snap);
+    }
+}
+
+impl SimHandle {
+    /// The bound RTDE address.
+    pub fn rtde_addr(&self) -> SocketAddr {
+        self.rtde
+    }
+
+    /// The bound dashboard address.
+    pub fn dashboard_addr(&self) -> SocketAddr {
+        self.dashboard
+    }
+
+    /// The bound script-port address.
+    pub fn script_addr(&self) -> SocketAddr {
+        self.script
+    }
+
+    /// The newest state.
+    pub fn snapshot(&self) -> Arc<Snapshot> {
+        self.shared.latest()
+    }
+
+    /// Counters (watchdog trips, protocol errors, skipped cycles, …).
+    pub fn counters(&self) -> SimCounters {
+        self.shared.robot().counters
+    }
+
+    /// Connected RTDE clients.
+    pub fn rtde_clients(&self) -> u64 {
+        self.shared.clients.load(Ordering::Relaxed)
+    }
+
+    /// Messages the simulated controller logged (watchdog, unknown scripts, bad packages).
+    pub fn log(&self) -> Vec<String> {
+        self.shared.robot().messages.clone()
+    }
+
+    /// Blocks until the configured duration has passed (forever without one) or `stop`.
+    pub fn wait(&self) {
+        while !self.shared.stopped() {
+            if self.shared.deadline.is_some_and(|d| Instant::now() >= d) {
+                self.shared.stop.store(true, Ordering::Relaxed);
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Stops every thread and closes the ports.
+    pub fn stop(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        self.shared.steps_cv.notify_all();
+        for s in self
+            .shared
+            .subscribers
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .iter()
+        {
+            s.alive.store(false, Ordering::Relaxed);
+            s.cv.notify_all();
+        }
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for SimHandle {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}

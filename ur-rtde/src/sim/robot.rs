@@ -1,0 +1,790 @@
+//! The simulated UR5e: joint state, registers, motion within the speed/acceleration limits,
+//! and the emulation of the two control programs' register protocols (ours and ur_rtde's).
+
+use std::collections::HashMap;
+
+use crate::control::script as ours;
+use crate::kinematics::{
+    fk, fk_frames, ik_nearest, pose_to_vector, vector_to_pose, JointLimits, Joints,
+};
+use crate::protocol::{FieldType, Register, Value};
+
+/// One controller cycle (500 Hz).
+pub const DT_S: f64 = 0.002;
+
+/// runtime_state values.
+pub mod runtime {
+    /// STOPPED.
+    pub const STOPPED: u32 = 1;
+    /// PLAYING.
+    pub const PLAYING: u32 = 2;
+    /// PAUSED.
+    pub const PAUSED: u32 = 4;
+}
+
+/// robot_mode values.
+pub mod mode {
+    /// POWER_OFF.
+    pub const POWER_OFF: i32 = 3;
+    /// IDLE (powered, brakes on).
+    pub const IDLE: i32 = 5;
+    /// RUNNING.
+    pub const RUNNING: i32 = 7;
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Motion {
+    Idle,
+    /// Track a target that is reached in `t_s`.
+    /// `vel` is the target's own speed (from its last change at tick `changed`), fed forward
+    /// so that a moving target is tracked without lag.
+    Servo {
+        target: Joints,
+        t_s: f64,
+        vel: Joints,
+        changed: u64,
+    },
+    /// Joint speed with acceleration `a`, until tick `until` (if any).
+    Speed {
+        qd: Joints,
+        a: f64,
+        until: Option<u64>,
+    },
+    /// Move to `goal` with speed `v` and acceleration `a`.
+    MoveJ {
+        goal: Joints,
+        v: f64,
+        a: f64,
+    },
+    /// Decelerate to rest with `a`.
+    Stop {
+        a: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum WatchdogAction {
+    Stop,
+    Pause,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Watchdog {
+    pub register: Register,
+    pub min_hz: f64,
+    pub action: WatchdogAction,
+    pub armed_tick: u64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Program {
+    None,
+    /// A program loaded/started from the dashboard (not interpreted).
+    Loaded,
+    /// ur_rtde's `rtde_control` script; register offset 0 or 24.
+    UrRtde {
+        offset: usize,
+        executing: bool,
+        waiting_done: bool,
+    },
+    /// Our control program (registers 24..47).
+    Copaint,
+}
+
+/// Everything the data packages report, copied once per cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Cycle counter.
+    pub tick: u64,
+    /// Joint positions.
+    pub q: Joints,
+    /// Joint speeds.
+    pub qd: Joints,
+    /// Joint accelerations.
+    pub qdd: Joints,
+    /// Commanded target positions.
+    pub target_q: Joints,
+    /// Flange pose (x, y, z, rotation vector).
+    pub tcp_pose: [f64; 6],
+    /// Flange speed (finite difference).
+    pub tcp_speed: [f64; 6],
+    /// Elbow position.
+    pub elbow: [f64; 3],
+    /// robot_mode.
+    pub robot_mode: i32,
+    /// safety_mode.
+    pub safety_mode: i32,
+    /// runtime_state.
+    pub runtime_state: u32,
+    /// Input int registers.
+    pub in_int: [i32; 48],
+    /// Input double registers.
+    pub in_double: [f64; 48],
+    /// Input bit registers 0..127.
+    pub in_bits: u128,
+    /// Output int registers.
+    pub out_int: [i32; 48],
+    /// Output double registers.
+    pub out_double: [f64; 48],
+    /// Output bit registers 0..127.
+    pub out_bits: u128,
+    /// Speed slider fraction.
+    pub speed_fraction: f64,
+    /// Standard digital outputs.
+    pub digital_out: u8,
+    /// Configurable digital outputs.
+    pub config_out: u8,
+    /// Tool digital outputs.
+    pub tool_out: u8,
+    /// Standard analog outputs.
+    pub analog_out: [f64; 2],
+}
+
+impl Snapshot {
+    /// Timestamp (s) of this cycle.
+    pub fn timestamp(&self) -> f64 {
+        self.tick as f64 * DT_S
+    }
+}
+
+/// Where an output field's value comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Source {
+    Timestamp,
+    ActualQ,
+    ActualQd,
+    TargetQ,
+    TargetQd,
+    TargetQdd,
+    TcpPose,
+    TcpSpeed,
+    Elbow,
+    RobotMode,
+    SafetyMode,
+    RuntimeState,
+    RobotStatusBits,
+    SafetyStatusBits,
+    ControlStep,
+    SpeedFraction,
+    DigitalOut,
+    ConfigOut,
+    ToolOut,
+    AnalogOut(usize),
+    InInt(usize),
+    InDouble(usize),
+    InBit(usize),
+    InBits(u32),
+    OutInt(usize),
+    OutDouble(usize),
+    OutBit(usize),
+    OutBits(u32),
+    Const(Value),
+}
+
+impl Source {
+    pub(crate) fn resolve(name: &str, ty: FieldType) -> Source {
+        use Source::*;
+        if let Some(r) = Register::parse(name) {
+            return match r {
+                Register::InputInt(i) => InInt(i),
+                Register::InputDouble(i) => InDouble(i),
+                Register::InputBit(i) => InBit(i),
+                Register::OutputInt(i) => OutInt(i),
+                Register::OutputDouble(i) => OutDouble(i),
+                Register::OutputBit(i) => OutBit(i),
+            };
+        }
+        match name {
+            "timestamp" => Timestamp,
+            "actual_q" => ActualQ,
+            "actual_qd" => ActualQd,
+            "target_q" => TargetQ,
+            "target_qd" => TargetQd,
+            "target_qdd" => TargetQdd,
+            "actual_TCP_pose" | "target_TCP_pose" => TcpPose,
+            "actual_TCP_speed" | "target_TCP_speed" => TcpSpeed,
+            "elbow_position" => Elbow,
+            "robot_mode" => RobotMode,
+            "safety_mode" | "safety_status" => SafetyMode,
+            "runtime_state" => RuntimeState,
+            "robot_status_bits" => RobotStatusBits,
+            "safety_status_bits" => SafetyStatusBits,
+            "control_step" => ControlStep,
+            "target_speed_fraction" => SpeedFraction,
+            "actual_digital_output_bits" => DigitalOut,
+            "actual_configurable_digital_output_bits" => ConfigOut,
+            "standard_analog_output0" => AnalogOut(0),
+            "standard_analog_output1" => AnalogOut(1),
+            "input_bit_registers0_to_31" => InBits(0),
+            "input_bit_registers32_to_63" => InBits(32),
+            "output_bit_registers0_to_31" => OutBits(0),
+            "output_bit_registers32_to_63" => OutBits(32),
+            "tool_mode" => ToolOut,
+            "joint_mode" => Const(Value::Vector6Int32([253; 6])),
+            "joint_temperatures" => Const(Value::Vector6d([32.5; 6])),
+            "actual_joint_voltage" => Const(Value::Vector6d([47.8; 6])),
+            "actual_main_voltage" => Const(Value::Double(48.1)),
+            "actual_robot_voltage" => Const(Value::Double(47.9)),
+            "actual_robot_current" => Const(Value::Double(0.9)),
+            "speed_scaling" => Const(Value::Double(1.0)),
+            "actual_execution_time" => Const(Value::Double(0.35)),
+            "target_execution_time" => Const(Value::Double(2.0)),
+            "tool_temperature" => Const(Value::Double(33.0)),
+            "actual_tool_accelerometer" => Const(Value::Vector3d([0.0, 0.0, 9.81])),
+            "target_gravity" => Const(Value::Vector3d([0.0, 0.0, -9.82])),
+            "tool_output_voltage" => Const(Value::Int32(24)),
+            _ => Const(ty.zero()),
+        }
+    }
+
+    pub(crate) fn value(self, s: &Snapshot) -> Value {
+        use Source::*;
+        let bit = |bits: u128, i: usize| (bits >> i) & 1 == 1;
+        match self {
+            Timestamp => Value::Double(s.timestamp()),
+            ActualQ | TargetQ => Value::Vector6d(if self == ActualQ { s.q } else { s.target_q }),
+            ActualQd | TargetQd => Value::Vector6d(s.qd),
+            TargetQdd => Value::Vector6d(s.qdd),
+            TcpPose => Value::Vector6d(s.tcp_pose),
+            TcpSpeed => Value::Vector6d(s.tcp_speed),
+            Elbow => Value::Vector3d(s.elbow),
+            RobotMode => Value::Int32(s.robot_mode),
+            SafetyMode => Value::Int32(s.safety_mode),
+            RuntimeState => Value::Uint32(s.runtime_state),
+            RobotStatusBits => {
+                let power = u32::from(s.robot_mode >= mode::IDLE);
+                let running = u32::from(s.runtime_state == runtime::PLAYING);
+                Value::Uint32(power | (running << 1))
+            }
+            SafetyStatusBits => Value::Uint32(u32::from(s.safety_mode == 1)),
+            ControlStep => Value::Uint64(s.tick),
+            SpeedFraction => Value::Double(s.speed_fraction),
+            DigitalOut => Value::Uint64(u64::from(s.digital_out) | (u64::from(s.config_out) << 8)),
+            ConfigOut => Value::Uint64(u64::from(s.config_out)),
+            ToolOut => Value::Uint32(u32::from(s.tool_out)),
+            AnalogOut(i) => Value::Double(s.analog_out[i]),
+            InInt(i) => Value::Int32(s.in_int[i]),
+            InDouble(i) => Value::Double(s.in_double[i]),
+            InBit(i) => Value::Bool(bit(s.in_bits, i)),
+            InBits(o) => Value::Uint32((s.in_bits >> o) as u32),
+            OutInt(i) => Value::Int32(s.out_int[i]),
+            OutDouble(i) => Value::Double(s.out_double[i]),
+            OutBit(i) => Value::Bool(bit(s.out_bits, i)),
+            OutBits(o) => Value::Uint32((s.out_bits >> o) as u32),
+            Const(v) => v,
+        }
+    }
+}
+
+/// Counters the simulator reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SimCounters {
+    /// Watchdog trips.
+    pub watchdog_trips: u64,
+    /// Scripts received on the script port that were not recognised.
+    pub unknown_scripts: u64,
+    /// Control programs started.
+    pub programs_started: u64,
+    /// Malformed packages received on any RTDE connection.
+    pub protocol_errors: u64,
+    /// Cycles the real-time clock fell behind and skipped.
+    pub skipped_cycles: u64,
+}
+
+pub(crate) struct Robot {
+    pub s: Snapshot,
+    pub motion: Motion,
+    pub program: Program,
+    pub watchdog: Option<Watchdog>,
+    pub limits: JointLimits,
+    pub owners: HashMap<String, u64>,
+    pub counters: SimCounters,
+    pub loaded: Option<String>,
+    pub messages: Vec<String>,
+}
+
+fn sign(x: f64) -> f64 {
+    if x < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// The speed towards a goal `e` away (≥ 0) that can still stop on it at deceleration `a` in
+/// steps of `DT_S`, capped at `vcap` and at `e / t_s`. Within `a·dt²` it lands in one step.
+fn approach_speed(e: f64, a: f64, vcap: f64, t_s: f64) -> f64 {
+    let e = e.abs();
+    if e <= a * DT_S * DT_S {
+        return (e / t_s.max(DT_S)).min(vcap);
+    }
+    let braking = a * (-DT_S / 2.0 + (DT_S * DT_S / 4.0 + 2.0 * e / a).sqrt());
+    braking.min(vcap).min(e / t_s.max(DT_S))
+}
+
+impl Robot {
+    pub fn new(q: Joints, limits: JointLimits) -> Robot {
+        let mut r = Robot {
+            s: Snapshot {
+                tick: 0,
+                q,
+                qd: [0.0; 6],
+                qdd: [0.0; 6],
+                target_q: q,
+                tcp_pose: [0.0; 6],
+                tcp_speed: [0.0; 6],
+                elbow: [0.0; 3],
+                robot_mode: mode::RUNNING,
+                safety_mode: 1,
+                runtime_state: runtime::STOPPED,
+                in_int: [0; 48],
+                in_double: [0.0; 48],
+                in_bits: 0,
+                out_int: [0; 48],
+                out_double: [0.0; 48],
+                out_bits: 0,
+                speed_fraction: 1.0,
+                digital_out: 0,
+                config_out: 0,
+                tool_out: 0,
+                analog_out: [0.0; 2],
+            },
+            motion: Motion::Idle,
+            program: Program::None,
+            watchdog: None,
+            limits,
+            owners: HashMap::new(),
+            counters: SimCounters::default(),
+            loaded: None,
+            messages: Vec::new(),
+        };
+        r.update_cartesian(0.0);
+        r
+    }
+
+    fn update_cartesian(&mut self, dt: f64) {
+        let frames = fk_frames(&self.s.q);
+        let pose = pose_to_vector(&fk(&self.s.q));
+        if dt > 0.0 {
+            for i in 0..3 {
+                self.s.tcp_speed[i] = (pose[i] - self.s.tcp_pose[i]) / dt;
+            }
+            let r_prev = vector_to_pose(&self.s.tcp_pose).rotation;
+            let r_now = vector_to_pose(&pose).rotation;
+            let w = (r_now * r_prev.inverse()).scaled_axis() / dt;
+            self.s.tcp_speed[3..].copy_from_slice(w.as_slice());
+        }
+        self.s.tcp_pose = pose;
+        let e = frames[2];
+        self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
+    }
+
+    /// Writes an input field; `true` if the field is one this simulator stores.
+    pub fn write_input(&mut self, name: &str, v: Value) {
+        let tick = self.s.tick;
+        if let Some(r) = Register::parse(name) {
+            match (r, v) {
+                (Register::InputInt(i), Value::Int32(x)) => self.s.in_int[i] = x,
+                (Register::InputDouble(i), Value::Double(x)) => self.s.in_double[i] = x,
+                (Register::InputBit(i), Value::Bool(b)) => {
+                    self.s.in_bits = (self.s.in_bits & !(1 << i)) | (u128::from(b) << i)
+                }
+                _ => {}
+            }
+            if let Some(w) = &mut self.watchdog {
+                if w.register == r {
+                    w.armed_tick = tick;
+                }
+            }
+            return;
+        }
+        match (name, v) {
+            ("input_bit_registers0_to_31", Value::Uint32(x)) => {
+                self.s.in_bits = (self.s.in_bits & !0xffff_ffff) | u128::from(x)
+            }
+            ("input_bit_registers32_to_63", Value::Uint32(x)) => {
+                self.s.in_bits = (self.s.in_bits & !(0xffff_ffff << 32)) | (u128::from(x) << 32)
+            }
+            ("speed_slider_fraction", Value::Double(x)) if x.is_finite() => {
+                self.s.speed_fraction = x.clamp(0.0, 1.0)
+            }
+            ("standard_digital_output", Value::Uint8(x)) => self.s.digital_out = x,
+            ("configurable_digital_output", Value::Uint8(x)) => self.s.config_out = x,
+            ("tool_digital_output", Value::Uint8(x)) => self.s.tool_out = x,
+            ("standard_analog_output_0", Value::Double(x)) => self.s.analog_out[0] = x,
+            ("standard_analog_output_1", Value::Double(x)) => self.s.analog_out[1] = x,
+            _ => {}
+        }
+    }
+
+    /// Starts a recognised control program.
+    pub fn start_program(&mut self, program: Program) {
+        self.stop_motion(self.limits.acc_max[0]);
+        self.watchdog = None;
+        self.counters.programs_started += 1;
+        match &program {
+            Program::UrRtde { offset, .. } => self.s.out_int[*offset] = 1,
+            Program::Copaint => {
+                self.s.out_int[ours::REG_STATUS] = 1;
+            }
+            _ => {}
+        }
+        self.program = program;
+        self.s.runtime_state = runtime::PLAYING;
+    }
+
+    /// Stops the program (dashboard `stop`, script exit, watchdog).
+    pub fn stop_program(&mut self) {
+        if let Program::Copaint = self.program {
+            self.s.out_int[ours::REG_STATUS] = 0;
+        }
+        self.program = Program::None;
+        self.watchdog = None;
+        self.s.runtime_state = runtime::STOPPED;
+        self.stop_motion(self.limits.acc_max[0]);
+    }
+
+    fn stop_motion(&mut self, a: f64) {
+        self.motion = if self.s.qd.iter().all(|v| *v == 0.0) {
+            Motion::Idle
+        } else {
+            Motion::Stop { a }
+        };
+    }
+
+    fn servo_to(&mut self, target: Joints, t_s: f64) {
+        let t_s = if t_s.is_finite() { t_s.max(DT_S) } else { DT_S };
+        self.motion = match self.motion {
+            Motion::Servo {
+                target: old,
+                vel,
+                changed,
+                ..
+            } => {
+                if old == target {
+                    Motion::Servo {
+                        target,
+                        t_s,
+                        vel,
+                        changed,
+                    }
+                } else {
+                    let dt = ((self.s.tick - changed) as f64 * DT_S).clamp(DT_S, t_s.max(DT_S));
+                    Motion::Servo {
+                        target,
+                        t_s,
+                        vel: std::array::from_fn(|j| (target[j] - old[j]) / dt),
+                        changed: self.s.tick,
+                    }
+                }
+            }
+            _ => Motion::Servo {
+                target,
+                t_s,
+                vel: [0.0; 6],
+                changed: self.s.tick,
+            },
+        };
+    }
+
+    fn q_regs(&self, base: usize) -> Joints {
+        std::array::from_fn(|j| self.s.in_double[base + j])
+    }
+
+    fn safe_target(&self, q: Joints) -> Option<Joints> {
+        self.limits.check_position("target", &q).ok().map(|_| q)
+    }
+
+    /// One cycle: program step, watchdog, motion, bookkeeping.
+    pub fn tick(&mut self) {
+        self.program_step();
+        self.watchdog_step();
+        self.integrate();
+        self.program_done_step();
+        self.s.tick += 1;
+    }
+
+    fn watchdog_step(&mut self) {
+        let Some(w) = self.watchdog else { return };
+        if self.s.runtime_state != runtime::PLAYING {
+            return;
+        }
+        let period_ticks = (1.0 / (w.min_hz * DT_S)).ceil() as u64;
+        if self.s.tick.saturating_sub(w.armed_tick) > period_ticks {
+            self.counters.watchdog_trips += 1;
+            self.messages.push(format!(
+                "RTDE input watchdog: {:?} not updated at {} Hz",
+                w.register, w.min_hz
+            ));
+            match w.action {
+                WatchdogAction::Stop => self.stop_program(),
+                WatchdogAction::Pause => {
+                    self.s.runtime_state = runtime::PAUSED;
+                    self.stop_motion(self.limits.acc_max[0]);
+                }
+            }
+        }
+    }
+
+    fn program_step(&mut self) {
+        match self.program.clone() {
+            Program::UrRtde {
+                offset,
+                executing,
+                waiting_done,
+            } => self.ur_rtde_step(offset, executing, waiting_done),
+            Program::Copaint => self.copaint_step(),
+            Program::None | Program::Loaded => {}
+        }
+    }
+
+    fn copaint_step(&mut self) {
+        use ours::*;
+        let cmd = self.s.in_int[REG_CMD];
+        let a = self.s.in_double[REG_ACC];
+        match cmd {
+            CMD_SERVOJ => {
+                if let Some(target) = self.safe_target(self.q_regs(REG_Q)) {
+                    let t_s = self.s.in_double[REG_TIME];
+                    self.servo_to(target, t_s);
+                }
+            }
+            CMD_SPEEDJ => {
+                let qd = self.q_regs(REG_Q);
+                if qd.iter().all(|x| x.is_finite()) {
+                    self.motion = Motion::Speed {
+                        qd,
+                        a: finite_or(a, 1.4),
+                        until: None,
+                    };
+                }
+            }
+            CMD_STOPJ if !matches!(self.motion, Motion::Idle | Motion::Stop { .. }) => {
+                self.stop_motion(finite_or(a, 2.0));
+            }
+            CMD_EXIT => {
+                self.stop_program();
+                return;
+            }
+            _ => {}
+        }
+        self.s.out_int[REG_ACK] = self.s.in_int[REG_SEQ];
+        self.s.out_int[REG_STATUS] = 1;
+    }
+
+    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool) {
+        const RT: [i32; 16] = [24, 11, 9, 10, 6, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71];
+        let cmd = self.s.in_int[off];
+        let d = |r: &Robot, i: usize| r.s.in_double[off + i];
+        let q6 = |r: &Robot| std::array::from_fn::<f64, 6, _>(|j| r.s.in_double[off + j]);
+        let mut executing = executing;
+        let mut waiting = waiting;
+        if RT.contains(&cmd) {
+            match cmd {
+                11 => {
+                    if let Some(target) = self.safe_target(q6(self)) {
+                        let t = d(self, 8);
+                        self.servo_to(target, if t.is_finite() { t } else { 0.008 });
+                    }
+                }
+                9 => {
+                    let qd = q6(self);
+                    if qd.iter().all(|x| x.is_finite()) {
+                        let t = d(self, 7);
+                        self.motion = Motion::Speed {
+                            qd,
+                            a: finite_or(d(self, 6), 0.5),
+                            until: (t.is_finite() && t > 0.0)
+                                .then(|| self.s.tick + (t / DT_S).ceil() as u64),
+                        };
+                    }
+                }
+                _ => {}
+            }
+            self.s.out_int[off] = 1;
+        } else if cmd == 0 {
+            executing = false;
+            waiting = false;
+            self.s.out_int[off] = 1;
+        } else if !executing {
+            executing = true;
+            let asynchronous = self.s.in_int[off + 1] != 0;
+            let mut blocking = false;
+            match cmd {
+                1 | 4 => {
+                    if let Some(goal) = self.safe_target(q6(self)) {
+                        self.motion = Motion::MoveJ {
+                            goal,
+                            v: finite_or(d(self, 6), 1.05),
+                            a: finite_or(d(self, 7), 1.4),
+                        };
+                        blocking = !asynchronous;
+                    }
+                }
+                2 | 3 => {
+                    // moveJ_IK, moveL: joint-space move to the IK solution nearest the current q
+                    // (moveL's straight tool line is not emulated).
+                    let pose = vector_to_pose(&q6(self));
+                    if let Ok(goal) = ik_nearest(&pose, &self.s.q, &self.limits) {
+                        self.motion = Motion::MoveJ {
+                            goal,
+                            v: finite_or(d(self, 6), 1.05),
+                            a: finite_or(d(self, 7), 1.4),
+                        };
+                        blocking = !asynchronous;
+                    }
+                }
+                15 | 16 | 33 | 34 => {
+                    let a = finite_or(d(self, 0), 10.0);
+                    if !matches!(self.motion, Motion::Idle) {
+                        self.stop_motion(a);
+                        blocking = !(asynchronous && (cmd == 33 || cmd == 34));
+                    }
+                }
+                35 => {
+                    let hz = d(self, 0);
+                    if hz.is_finite() && hz > 0.0 {
+                        self.watchdog = Some(Watchdog {
+                            register: Register::InputInt(off),
+                            min_hz: hz,
+                            action: WatchdogAction::Pause,
+                            armed_tick: self.s.tick,
+                        });
+                    }
+                }
+                255 => {
+                    self.stop_program();
+                    return;
+                }
+                _ => {}
+            }
+            if blocking {
+                self.s.out_int[off] = 0;
+                waiting = true;
+            } else {
+                self.s.out_int[off] = 2;
+            }
+        }
+        self.program = Program::UrRtde {
+            offset: off,
+            executing,
+            waiting_done: waiting,
+        };
+    }
+
+    fn program_done_step(&mut self) {
+        if let Program::UrRtde {
+            offset,
+            executing,
+            waiting_done: true,
+        } = self.program
+        {
+            if self.motion == Motion::Idle {
+                self.s.out_int[offset] = 2;
+                self.program = Program::UrRtde {
+                    offset,
+                    executing,
+                    waiting_done: false,
+                };
+            }
+        }
+    }
+
+    fn integrate(&mut self) {
+        let vmax = self.limits.vel_max;
+        let amax = self.limits.acc_max;
+        let old_qd = self.s.qd;
+        let mut qd_des = [0.0; 6];
+        let mut acc = amax;
+        let mut goal: Option<Joints> = None;
+        match self.motion {
+            Motion::Idle => {}
+            Motion::Servo {
+                target,
+                t_s,
+                vel,
+                changed,
+            } => {
+                // The target's own motion is fed forward until it has had time to arrive; the
+                // rest of the error is closed without overshoot (braking-limited).
+                let elapsed = (self.s.tick - changed) as f64 * DT_S;
+                let fresh = elapsed < t_s;
+                for j in 0..6 {
+                    let v_t = if fresh { vel[j] } else { 0.0 };
+                    // The error beyond what the target's own motion closes by its arrival.
+                    let e = target[j] - self.s.q[j] - v_t * (t_s - elapsed);
+                    qd_des[j] = v_t + sign(e) * approach_speed(e, amax[j], vmax[j], t_s);
+                }
+                goal = Some(target);
+            }
+            Motion::Speed { qd, a, until } => {
+                if until.is_some_and(|u| self.s.tick >= u) {
+                    self.motion = Motion::Stop { a };
+                } else {
+                    qd_des = qd;
+                }
+                acc = [a.min(amax[0]); 6];
+            }
+            Motion::MoveJ { goal: g, v, a } => {
+                let a = a.clamp(1e-3, amax[0]);
+                for j in 0..6 {
+                    let e = g[j] - self.s.q[j];
+                    qd_des[j] = sign(e) * approach_speed(e, a, v.abs().max(1e-3), DT_S);
+                }
+                acc = [a; 6];
+                goal = Some(g);
+            }
+            Motion::Stop { a } => acc = [a.clamp(1e-3, amax[0]); 6],
+        }
+        let scale = self.s.speed_fraction;
+        for j in 0..6 {
+            let des = (qd_des[j] * scale).clamp(-vmax[j], vmax[j]);
+            let dv = (des - old_qd[j]).clamp(-acc[j] * DT_S, acc[j] * DT_S);
+            let mut v = old_qd[j] + dv;
+            let mut q = self.s.q[j] + v * DT_S;
+            if let Some(g) = goal {
+                // Land exactly once within rounding of the goal.
+                if (g[j] - q).abs() < 1e-12 && v.abs() <= acc[j] * DT_S {
+                    q = g[j];
+                    v = 0.0;
+                }
+            }
+            if q < self.limits.pos_min[j] || q > self.limits.pos_max[j] {
+                q = q.clamp(self.limits.pos_min[j], self.limits.pos_max[j]);
+                v = 0.0;
+            }
+            self.s.qdd[j] = (v - old_qd[j]) / DT_S;
+            self.s.qd[j] = v;
+            self.s.q[j] = q;
+        }
+        self.s.target_q = goal.unwrap_or(self.s.q);
+        let at_rest = self.s.qd.iter().all(|v| v.abs() < 1e-9);
+        match self.motion {
+            Motion::Stop { .. } if at_rest => {
+                self.s.qd = [0.0; 6];
+                self.motion = Motion::Idle;
+            }
+            Motion::MoveJ { goal, .. } if at_rest && goal == self.s.q => self.motion = Motion::Idle,
+            Motion::MoveJ { goal, .. } if at_rest => {
+                let close = goal
+                    .iter()
+                    .zip(&self.s.q)
+                    .all(|(g, q)| (g - q).abs() < 1e-6);
+                if close {
+                    self.s.q = goal;
+                    self.motion = Motion::Idle;
+                }
+            }
+            _ => {}
+        }
+        self.update_cartesian(DT_S);
+    }
+}
+
+fn finite_or(x: f64, default: f64) -> f64 {
+    if x.is_finite() && x > 0.0 {
+        x
+    } else {
+        default
+    }
+}
