@@ -118,16 +118,15 @@ fn sorted_finite(values: &[f64], need: usize) -> Result<Vec<f64>, MetricsError> 
             need,
         });
     }
-    let mut s = values.to_vec();
-    s.sort_unstable_by(f64::total_cmp);
-    Ok(s)
+    Ok(crate::sort::sorted(values))
 }
 
 /// The optimal split of 1-D data into two clusters (exact 2-means), in O(n log n).
 ///
-/// Sorts the data, then evaluates the within-cluster sum of squares of every cut between two
-/// distinct neighbouring values in one backward and one forward pass (Welford updates, so no
-/// cancellation of large prefix sums), and keeps the smallest; the first such cut on ties.
+/// Sorts the data (radix sort), then evaluates the within-cluster sum of squares of every cut
+/// between two distinct neighbouring values in one pass of prefix sums (of the data shifted by
+/// its median, against cancellation), and keeps the smallest (the first on ties); the
+/// clusters' statistics are recomputed from their members.
 ///
 /// # Errors
 /// [`MetricsError::NonFiniteValue`], [`MetricsError::TooFewSamples`] for fewer than two
@@ -144,26 +143,26 @@ fn sorted_finite(values: &[f64], need: usize) -> Result<Vec<f64>, MetricsError> 
 pub fn two_means(values: &[f64]) -> Result<Clustering1d, MetricsError> {
     let s = sorted_finite(values, 2)?;
     let n = s.len();
-    // suffix[i] = Σ (v − mean)² over s[i..].
-    let mut suffix = vec![0.0; n];
-    let (mut cnt, mut m, mut m2) = (0.0f64, 0.0f64, 0.0f64);
-    for (slot, &v) in suffix.iter_mut().zip(&s).rev() {
-        cnt += 1.0;
-        let d = v - m;
-        m += d / cnt;
-        m2 += d * (v - m);
-        *slot = m2;
-    }
-    let (mut cnt, mut m, mut m2) = (0.0f64, 0.0f64, 0.0f64);
+    // Prefix sums of the data shifted by its median, so that the sums stay of the order of
+    // the spread and `Q − S²/n` loses little to cancellation. The clusters' statistics are
+    // then recomputed exactly from the chosen slices.
+    let shift = s[n / 2];
+    let (tot_s, tot_q) = s.iter().fold((0.0f64, 0.0f64), |(a, q), &v| {
+        let d = v - shift;
+        (a + d, q + d * d)
+    });
+    let (mut ls, mut lq) = (0.0f64, 0.0f64);
     let mut best: Option<(f64, usize)> = None;
+    let nf = n as f64;
     for i in 1..n {
         let v = s[i - 1];
-        cnt += 1.0;
-        let d = v - m;
-        m += d / cnt;
-        m2 += d * (v - m);
+        let d = v - shift;
+        ls += d;
+        lq += d * d;
         if v < s[i] {
-            let cost = m2 + suffix[i];
+            let l = i as f64;
+            let rs = tot_s - ls;
+            let cost = (lq - ls * ls / l) + ((tot_q - lq) - rs * rs / (nf - l));
             if best.is_none_or(|(b, _)| cost < b) {
                 best = Some((cost, i));
             }

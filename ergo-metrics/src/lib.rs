@@ -11,6 +11,7 @@ pub mod kmeans1d;
 pub mod lloyd;
 pub mod questionnaire;
 pub mod report;
+mod sort;
 pub mod stats;
 pub mod study;
 
