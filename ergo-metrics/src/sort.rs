@@ -39,7 +39,7 @@ pub(crate) fn sorted(values: &[f64]) -> Vec<f64> {
         }
     }
     for (p, h) in hist.iter_mut().enumerate() {
-        if h.iter().any(|&c| c == a.len()) {
+        if h.contains(&a.len()) {
             continue; // every key has the same digit here
         }
         let mut sum = 0;
