@@ -62,6 +62,219 @@ pub(crate) struct QpSolution {
     pub slack: Vec<f64>,
 }
 
+/// The QP data in clarabel's form `min ½xᵀPx + qᵀx, Ax + s = b, s ≥ 0`, `x = [β; slacks]`.
+///
+/// `A` is stored column by column with a sparsity pattern that depends only on the answers
+/// (every `β` column is structurally dense), so that the values can be overwritten for
+/// another `ε` or another left-out sample without a new solver setup.
+struct Problem {
+    n: usize,
+    m: usize,
+    rows: usize,
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    q: Vec<f64>,
+}
+
+impl Problem {
+    fn new(n: usize, pairs: &[Pair], best: usize, p: &QpParams) -> Self {
+        let m = pairs.len();
+        let answer_rows: usize = pairs
+            .iter()
+            .map(|pr| 1 + usize::from(pr.ordered().is_none()))
+            .sum();
+        let rows = answer_rows + m;
+        let mut colptr = Vec::with_capacity(n + m + 1);
+        let mut rowval = Vec::new();
+        colptr.push(0);
+        for _ in 0..n {
+            rowval.extend(0..answer_rows);
+            colptr.push(rowval.len());
+        }
+        let mut r = 0;
+        for (h, pr) in pairs.iter().enumerate() {
+            let k = 1 + usize::from(pr.ordered().is_none());
+            rowval.extend(r..r + k);
+            rowval.push(answer_rows + h);
+            r += k;
+            colptr.push(rowval.len());
+        }
+        let mut q = vec![0.0; n + m];
+        for (h, pr) in pairs.iter().enumerate() {
+            q[n + h] = if pr.first == best || pr.second == best {
+                p.best_pair_weight
+            } else {
+                1.0
+            };
+        }
+        Problem {
+            n,
+            m,
+            rows,
+            colptr,
+            rowval,
+            q,
+        }
+    }
+
+    /// Values of `A` (in storage order) and `b` for `Φ`, leaving out sample `leave_out`
+    /// (its `β` column is zeroed and its answers made inactive).
+    fn values(
+        &self,
+        phi: &Mat<f64>,
+        pairs: &[Pair],
+        sigma: f64,
+        leave_out: Option<usize>,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let dropped = |pr: &Pair| leave_out.is_some_and(|k| pr.first == k || pr.second == k);
+        // One (first, second, sign) per answer row.
+        let mut row_defs = Vec::with_capacity(self.rows);
+        let mut b = Vec::with_capacity(self.rows);
+        for pr in pairs {
+            let off = dropped(pr);
+            match pr.ordered() {
+                Some((bi, wi)) => {
+                    row_defs.push((bi, wi, if off { 0.0 } else { 1.0 }));
+                    b.push(if off { sigma } else { -sigma });
+                }
+                None => {
+                    let s = if off { 0.0 } else { 1.0 };
+                    row_defs.push((pr.first, pr.second, s));
+                    row_defs.push((pr.first, pr.second, -s));
+                    b.push(sigma);
+                    b.push(sigma);
+                }
+            }
+        }
+        b.extend(std::iter::repeat_n(0.0, self.m));
+        let mut nz = Vec::with_capacity(self.rowval.len());
+        for k in 0..self.n {
+            let keep = if leave_out == Some(k) { 0.0 } else { 1.0 };
+            for &(i, j, s) in &row_defs {
+                nz.push(keep * s * (phi[(i, k)] - phi[(j, k)]));
+            }
+        }
+        nz.extend(std::iter::repeat_n(-1.0, self.rowval.len() - nz.len()));
+        (nz, b)
+    }
+
+    fn p_matrix(&self, lambda: f64) -> CscMatrix<f64> {
+        let nv = self.n + self.m;
+        let (pi, pv): (Vec<usize>, Vec<f64>) = if lambda > 0.0 {
+            ((0..self.n).collect(), vec![lambda; self.n])
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        CscMatrix::new_from_triplets(nv, nv, pi.clone(), pi, pv)
+    }
+}
+
+/// A clarabel solver for one set of answers, re-solved for other `ε` / left-out samples by
+/// overwriting the data (no new setup).
+pub(crate) struct Refitter<'a> {
+    problem: Problem,
+    pairs: &'a [Pair],
+    params: QpParams,
+    solver: Option<DefaultSolver<f64>>,
+}
+
+impl<'a> Refitter<'a> {
+    pub(crate) fn new(n: usize, pairs: &'a [Pair], best: usize, params: &QpParams) -> Self {
+        Refitter {
+            problem: Problem::new(n, pairs, best, params),
+            pairs,
+            params: *params,
+            solver: None,
+        }
+    }
+
+    /// Solves for `Φ` (of `ε`), leaving out sample `leave_out` if given (its `β` is 0).
+    pub(crate) fn solve(
+        &mut self,
+        phi: &Mat<f64>,
+        epsilon: f64,
+        leave_out: Option<usize>,
+    ) -> Result<QpSolution, GlispError> {
+        let pr = &self.problem;
+        let (n, m) = (pr.n, pr.m);
+        let answers = self.pairs.len()
+            - leave_out.map_or(0, |k| {
+                self.pairs
+                    .iter()
+                    .filter(|p| p.first == k || p.second == k)
+                    .count()
+            });
+        if m == 0 {
+            return Ok(QpSolution {
+                beta: vec![0.0; n],
+                slack: Vec::new(),
+            });
+        }
+        let (nz, b) = pr.values(phi, self.pairs, self.params.sigma, leave_out);
+        let setup_err = |source| GlispError::QpSetup {
+            samples: n,
+            answers,
+            source,
+        };
+        let solver = match &mut self.solver {
+            Some(s) => {
+                let update = s.update_A(&nz).and_then(|()| s.update_b(&b));
+                if update.is_err() {
+                    // Not expected (presolve is off); fall back to a fresh setup.
+                    self.solver = None;
+                }
+                self.solver.as_mut()
+            }
+            None => None,
+        };
+        let solver = match solver {
+            Some(s) => s,
+            None => {
+                let a = CscMatrix::new(pr.rows, n + m, pr.colptr.clone(), pr.rowval.clone(), nz);
+                let settings = DefaultSettings {
+                    verbose: false,
+                    max_iter: self.params.max_iter,
+                    // Required for data updates; small dense problems gain nothing from it.
+                    presolve_enable: false,
+                    ..DefaultSettings::default()
+                };
+                let cones = [NonnegativeConeT(pr.rows)];
+                let s = DefaultSolver::new(
+                    &pr.p_matrix(self.params.lambda),
+                    &pr.q,
+                    &a,
+                    &b,
+                    &cones,
+                    settings,
+                )
+                .map_err(setup_err)?;
+                self.solver.insert(s)
+            }
+        };
+        solver.solve();
+        let status = solver.solution.status;
+        let x = &solver.solution.x;
+        let ok = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            && x.iter().all(|v| v.is_finite());
+        if !ok {
+            return Err(GlispError::QpSolver {
+                status,
+                samples: n - usize::from(leave_out.is_some()),
+                answers,
+                epsilon,
+            });
+        }
+        let mut beta = x[..n].to_vec();
+        if let Some(k) = leave_out {
+            beta[k] = 0.0;
+        }
+        Ok(QpSolution {
+            beta,
+            slack: x[n..].iter().map(|s| s.max(0.0)).collect(),
+        })
+    }
+}
+
 /// Solves the QP for the `n × n` RBF matrix `phi` and the answers `pairs` (indices `< n`).
 /// With no answers the solution is `β = 0` (the exact optimum), without calling the solver.
 pub(crate) fn fit_weights(
@@ -70,109 +283,13 @@ pub(crate) fn fit_weights(
     best: usize,
     p: &QpParams,
 ) -> Result<QpSolution, GlispError> {
-    let n = phi.nrows();
-    let m = pairs.len();
-    if m == 0 {
-        return Ok(QpSolution {
-            beta: vec![0.0; n],
-            slack: Vec::new(),
-        });
-    }
-    let nv = n + m;
-    // P: λ on the β block (upper triangular = diagonal).
-    let (pi, pv): (Vec<usize>, Vec<f64>) = if p.lambda > 0.0 {
-        ((0..n).collect(), vec![p.lambda; n])
-    } else {
-        (Vec::new(), Vec::new())
-    };
-    let pmat = CscMatrix::new_from_triplets(nv, nv, pi.clone(), pi, pv);
-    let mut q = vec![0.0; nv];
-    for (h, pair) in pairs.iter().enumerate() {
-        q[n + h] = if pair.first == best || pair.second == best {
-            p.best_pair_weight
-        } else {
-            1.0
-        };
-    }
-    let mut ri = Vec::new();
-    let mut ci = Vec::new();
-    let mut vals = Vec::new();
-    let mut b = Vec::new();
-    let mut row = 0usize;
-    let mut push_diff = |row: usize, i: usize, j: usize, sign: f64, h: usize| {
-        for k in 0..n {
-            let d = sign * (phi[(i, k)] - phi[(j, k)]);
-            if d != 0.0 {
-                ri.push(row);
-                ci.push(k);
-                vals.push(d);
-            }
-        }
-        ri.push(row);
-        ci.push(n + h);
-        vals.push(-1.0);
-    };
-    for (h, pair) in pairs.iter().enumerate() {
-        match pair.ordered() {
-            Some((bi, wi)) => {
-                push_diff(row, bi, wi, 1.0, h);
-                b.push(-p.sigma);
-                row += 1;
-            }
-            None => {
-                push_diff(row, pair.first, pair.second, 1.0, h);
-                b.push(p.sigma);
-                push_diff(row + 1, pair.first, pair.second, -1.0, h);
-                b.push(p.sigma);
-                row += 2;
-            }
-        }
-    }
-    for h in 0..m {
-        ri.push(row + h);
-        ci.push(n + h);
-        vals.push(-1.0);
-        b.push(0.0);
-    }
-    let rows = row + m;
-    let amat = CscMatrix::new_from_triplets(rows, nv, ri, ci, vals);
-    let settings = DefaultSettings {
-        verbose: false,
-        max_iter: p.max_iter,
-        ..DefaultSettings::default()
-    };
-    let cones = [NonnegativeConeT(rows)];
-    let mut solver =
-        DefaultSolver::new(&pmat, &q, &amat, &b, &cones, settings).map_err(|source| {
-            GlispError::QpSetup {
-                samples: n,
-                answers: m,
-                source,
-            }
-        })?;
-    solver.solve();
-    let status = solver.solution.status;
-    let ok = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
-        && solver.solution.x.iter().all(|v| v.is_finite());
-    if !ok {
-        return Err(GlispError::QpSolver {
-            status,
-            samples: n,
-            answers: m,
-            epsilon: p.epsilon,
-        });
-    }
-    let x = &solver.solution.x;
-    Ok(QpSolution {
-        beta: x[..n].to_vec(),
-        slack: x[n..].iter().map(|s| s.max(0.0)).collect(),
-    })
+    Refitter::new(phi.nrows(), pairs, best, p).solve(phi, p.epsilon, None)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surrogate::rbf_matrix;
+    use crate::surrogate::{rbf_matrix, values_at_centres};
     use crate::Rbf;
     use proptest::prelude::*;
 
@@ -187,9 +304,7 @@ mod tests {
     }
 
     fn values(phi: &Mat<f64>, beta: &[f64]) -> Vec<f64> {
-        (0..phi.nrows())
-            .map(|i| (0..phi.ncols()).map(|k| phi[(i, k)] * beta[k]).sum())
-            .collect()
+        values_at_centres(phi, beta)
     }
 
     #[test]
@@ -266,6 +381,81 @@ mod tests {
         let phi = rbf_matrix(&[vec![0.0], vec![0.5]], 1.0, Rbf::Gaussian);
         let sol = fit_weights(&phi, &[], 0, &params()).unwrap();
         assert_eq!(sol.beta, vec![0.0, 0.0]);
+    }
+
+    #[test]
+    fn leaving_a_sample_out_by_masking_equals_the_reduced_problem() {
+        let xs: Vec<Vec<f64>> = [-0.9, 0.8, -0.3, 0.5, 0.1, -0.6]
+            .iter()
+            .map(|&x| vec![x, 0.5 * x * x])
+            .collect();
+        let f = |x: &[f64]| (x[0] - 0.2).powi(2);
+        let mut best = 0;
+        let mut pairs = Vec::new();
+        for k in 1..xs.len() {
+            let preference = Preference::from_values(f(&xs[k]), f(&xs[best]), 1e-4);
+            pairs.push(Pair {
+                first: k,
+                second: best,
+                preference,
+            });
+            if preference == Preference::Better {
+                best = k;
+            }
+        }
+        let phi = rbf_matrix(&xs, 1.3, Rbf::InverseQuadratic);
+        let mut refit = Refitter::new(xs.len(), &pairs, best, &params());
+        for k in (0..xs.len()).filter(|&k| k != best) {
+            let masked = refit.solve(&phi, 1.3, Some(k)).unwrap();
+            assert_eq!(masked.beta[k], 0.0);
+            let keep: Vec<usize> = (0..xs.len()).filter(|&i| i != k).collect();
+            let sub = Mat::from_fn(keep.len(), keep.len(), |i, j| phi[(keep[i], keep[j])]);
+            let re = |i: usize| if i > k { i - 1 } else { i };
+            let kept: Vec<Pair> = pairs
+                .iter()
+                .filter(|p| p.first != k && p.second != k)
+                .map(|p| Pair {
+                    first: re(p.first),
+                    second: re(p.second),
+                    preference: p.preference,
+                })
+                .collect();
+            let reduced = fit_weights(&sub, &kept, re(best), &params()).unwrap();
+            // The QP is nearly an LP (λ = 1e−6), so β need not be unique: compare optima.
+            let obj = |sol: &QpSolution, prs: &[Pair], bst: usize| {
+                let reg: f64 = 0.5 * 1e-6 * sol.beta.iter().map(|b| b * b).sum::<f64>();
+                let slack: f64 = prs
+                    .iter()
+                    .zip(&sol.slack)
+                    .map(|(p, s)| {
+                        if p.first == bst || p.second == bst {
+                            10.0 * s
+                        } else {
+                            *s
+                        }
+                    })
+                    .sum();
+                reg + slack
+            };
+            let (om, or) = (obj(&masked, &pairs, best), obj(&reduced, &kept, re(best)));
+            assert!(
+                (om - or).abs() < 1e-6 * (1.0 + or.abs()),
+                "k={k}: {om} vs {or}"
+            );
+            // And the masked solution is feasible for the reduced problem.
+            let fm = values_at_centres(&phi, &masked.beta);
+            for (h, p) in pairs
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.first != k && p.second != k)
+            {
+                let s = masked.slack[h];
+                match p.ordered() {
+                    Some((bi, wi)) => assert!(fm[bi] - fm[wi] <= -0.1 + s + 1e-6),
+                    None => assert!((fm[p.first] - fm[p.second]).abs() <= 0.1 + s + 1e-6),
+                }
+            }
+        }
     }
 
     proptest! {

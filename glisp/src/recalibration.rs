@@ -2,10 +2,9 @@
 //! `α_l = 10^(−1 + (l−1)/5)`, `l = 1..10`, scored by leave-one-out cross-validation over the
 //! answers.
 
-use crate::qp::{fit_weights, Pair, QpParams};
-use crate::surrogate::rbf_matrix;
+use crate::qp::{Pair, QpParams, Refitter};
+use crate::surrogate::{rbf_matrix, values_at_centres};
 use crate::{GlispError, Rbf};
-use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 /// The grid `α_l = 10^(−1 + (l−1)/5)`, `l = 1..10` (contains 1 at `l = 6`).
@@ -39,23 +38,19 @@ pub struct Recalibration {
     pub errors: Vec<usize>,
 }
 
-fn submatrix(phi: &Mat<f64>, keep: &[usize]) -> Mat<f64> {
-    Mat::from_fn(keep.len(), keep.len(), |i, j| phi[(keep[i], keep[j])])
-}
-
 /// Leave-one-out errors of one `ε`: for each sample `k` other than `best`, drop it and every
 /// answer involving it, refit, and count the dropped answers the refit predicts wrongly.
-pub(crate) fn loo_errors(
+fn loo_errors_with(
+    refit: &mut Refitter<'_>,
     xs: &[Vec<f64>],
     pairs: &[Pair],
     best: usize,
     epsilon: f64,
     rbf: Rbf,
-    qp: &QpParams,
+    sigma: f64,
 ) -> Result<usize, GlispError> {
     let n = xs.len();
     let phi = rbf_matrix(xs, epsilon, rbf);
-    let qp = QpParams { epsilon, ..*qp };
     let mut errors = 0;
     for k in (0..n).filter(|&k| k != best) {
         let dropped: Vec<&Pair> = pairs
@@ -65,33 +60,26 @@ pub(crate) fn loo_errors(
         if dropped.is_empty() {
             continue;
         }
-        let keep: Vec<usize> = (0..n).filter(|&i| i != k).collect();
-        let re = |i: usize| if i > k { i - 1 } else { i };
-        let kept: Vec<Pair> = pairs
-            .iter()
-            .filter(|p| p.first != k && p.second != k)
-            .map(|p| Pair {
-                first: re(p.first),
-                second: re(p.second),
-                preference: p.preference,
-            })
-            .collect();
-        let sol = fit_weights(&submatrix(&phi, &keep), &kept, re(best), &qp)?;
-        // Refit surrogate at every sample (the dropped one is no longer a centre).
-        let f: Vec<f64> = (0..n)
-            .map(|i| {
-                keep.iter()
-                    .zip(&sol.beta)
-                    .map(|(&c, b)| b * phi[(i, c)])
-                    .sum()
-            })
-            .collect();
-        errors += dropped
-            .iter()
-            .filter(|p| !p.predicted(&f, qp.sigma))
-            .count();
+        // β_k = 0: the dropped sample is no longer a centre.
+        let sol = refit.solve(&phi, epsilon, Some(k))?;
+        let f = values_at_centres(&phi, &sol.beta);
+        errors += dropped.iter().filter(|p| !p.predicted(&f, sigma)).count();
     }
     Ok(errors)
+}
+
+/// [`loo_errors_with`] with its own solver.
+#[cfg(test)]
+pub(crate) fn loo_errors(
+    xs: &[Vec<f64>],
+    pairs: &[Pair],
+    best: usize,
+    epsilon: f64,
+    rbf: Rbf,
+    qp: &QpParams,
+) -> Result<usize, GlispError> {
+    let mut refit = Refitter::new(xs.len(), pairs, best, qp);
+    loo_errors_with(&mut refit, xs, pairs, best, epsilon, rbf, qp.sigma)
 }
 
 /// Chooses `ε*` among `α_l ε`: fewest errors, ties to the candidate closest to `ε`.
@@ -106,8 +94,10 @@ pub(crate) fn recalibrate(
     let grid = alpha_grid();
     let mut errors = Vec::with_capacity(grid.len());
     let mut chosen = 0;
+    // One solver setup for all candidates and left-out samples (same answers).
+    let mut refit = Refitter::new(xs.len(), pairs, best, qp);
     for (l, a) in grid.iter().enumerate() {
-        let e = loo_errors(xs, pairs, best, a * epsilon, rbf, qp)?;
+        let e = loo_errors_with(&mut refit, xs, pairs, best, a * epsilon, rbf, qp.sigma)?;
         errors.push(e);
         let closer = (a - 1.0).abs() < (grid[chosen] - 1.0).abs();
         if e < errors[chosen] || (e == errors[chosen] && closer) {

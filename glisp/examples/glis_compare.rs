@@ -1,0 +1,171 @@
+//! Our side of the comparison with the authors' `glis` 2.0.2 (driven by `bench/compare.py`,
+//! which runs both in one go): the spec's benchmark suite with synthetic preferences over
+//! several seeds. Prints one JSON object per (problem, seed) with the final gap
+//! `f(θ*) − f*`, the time of each active `ask`+`tell` and of each recalibrating one.
+//!
+//! `cargo run --release -p glis --example glis_compare -- [SEEDS] [PROBLEM] [FIRST_SEED]`
+
+use glis::{Answer, Bounds, Glisp, Preference, Settings};
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// A benchmark problem: f, box, f*, budget N, initial N̄.
+struct Problem {
+    name: &'static str,
+    f: fn(&[f64]) -> f64,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    f_star: f64,
+    budget: usize,
+    initial: usize,
+}
+
+fn camel(x: &[f64]) -> f64 {
+    let (a, b) = (x[0], x[1]);
+    (4.0 - 2.1 * a * a + a.powi(4) / 3.0) * a * a + a * b + (-4.0 + 4.0 * b * b) * b * b
+}
+
+fn branin(x: &[f64]) -> f64 {
+    let (a, b) = (x[0], x[1]);
+    let (bb, c, r, s, t) = (5.1 / (4.0 * PI * PI), 5.0 / PI, 6.0, 10.0, 1.0 / (8.0 * PI));
+    (b - bb * a * a + c * a - r).powi(2) + s * (1.0 - t) * a.cos() + s
+}
+
+fn hartman3(x: &[f64]) -> f64 {
+    const A: [[f64; 3]; 4] = [
+        [3.0, 10.0, 30.0],
+        [0.1, 10.0, 35.0],
+        [3.0, 10.0, 30.0],
+        [0.1, 10.0, 35.0],
+    ];
+    const P: [[f64; 3]; 4] = [
+        [0.3689, 0.1170, 0.2673],
+        [0.4699, 0.4387, 0.7470],
+        [0.1091, 0.8732, 0.5547],
+        [0.0381, 0.5743, 0.8828],
+    ];
+    const C: [f64; 4] = [1.0, 1.2, 3.0, 3.2];
+    -(0..4)
+        .map(|i| {
+            let e: f64 = (0..3).map(|j| A[i][j] * (x[j] - P[i][j]).powi(2)).sum();
+            C[i] * (-e).exp()
+        })
+        .sum::<f64>()
+}
+
+fn one_d(x: &[f64]) -> f64 {
+    let x = x[0];
+    (1.0 + x * (2.0 * x).sin() * (3.0 * x).cos() / (1.0 + x * x)).powi(2) + x * x / 12.0 + x / 10.0
+}
+
+/// Smooth 3-D function on the paper's box θ = [τ̄, k_s, k_m]; minimum 0 at (0.045, 0.55, 1.15).
+fn paper3(t: &[f64]) -> f64 {
+    let u = (t[0] - 0.045) / 0.04;
+    let v = (t[1] - 0.55) / 0.2;
+    let w = (t[2] - 1.15) / 0.25;
+    u * u + v * v + w * w + 0.5 * u * v - 0.3 * v * w
+}
+
+fn problems() -> Vec<Problem> {
+    // f* of the 1-D function: dense grid plus golden-section refinement.
+    let mut x0 = -3.0;
+    let mut best = f64::INFINITY;
+    for i in 0..=600_000 {
+        let x = -3.0 + 6.0 * i as f64 / 600_000.0;
+        let v = one_d(&[x]);
+        if v < best {
+            best = v;
+            x0 = x;
+        }
+    }
+    vec![
+        Problem {
+            name: "camel",
+            f: camel,
+            lower: vec![-2.0, -1.0],
+            upper: vec![2.0, 1.0],
+            f_star: -1.031_628_453_489_877,
+            budget: 40,
+            initial: 10,
+        },
+        Problem {
+            name: "branin",
+            f: branin,
+            lower: vec![-5.0, 0.0],
+            upper: vec![10.0, 15.0],
+            f_star: 0.397_887_357_729_738,
+            budget: 40,
+            initial: 10,
+        },
+        Problem {
+            name: "hartman3",
+            f: hartman3,
+            lower: vec![0.0; 3],
+            upper: vec![1.0; 3],
+            f_star: -3.862_782_147_820_755,
+            budget: 50,
+            initial: 15,
+        },
+        Problem {
+            name: "one_d",
+            f: one_d,
+            lower: vec![-3.0],
+            upper: vec![3.0],
+            f_star: one_d(&[x0]),
+            budget: 25,
+            initial: 10,
+        },
+        Problem {
+            name: "paper3",
+            f: paper3,
+            lower: vec![0.02, 0.3, 1.0],
+            upper: vec![0.1, 0.7, 1.5],
+            f_star: 0.0,
+            budget: 15,
+            initial: 6,
+        },
+    ]
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let seeds: u64 = args.get(1).map_or(Ok(20), |s| s.parse())?;
+    let only = args.get(2).cloned().filter(|p| p != "all");
+    let first: u64 = args.get(3).map_or(Ok(0), |s| s.parse())?;
+    for p in problems() {
+        if only.as_deref().is_some_and(|o| o != p.name) {
+            continue;
+        }
+        for seed in first..first + seeds {
+            let settings = Settings {
+                budget: p.budget,
+                initial: Some(p.initial),
+                seed,
+                ..Default::default()
+            };
+            let mut opt = Glisp::new(Bounds::new(p.lower.clone(), p.upper.clone())?, settings)?;
+            let (mut active_s, mut recal_s) = (Vec::new(), Vec::new());
+            while !opt.is_done() {
+                let recals = opt.recalibrations().len();
+                let t0 = Instant::now();
+                let q = opt.ask()?;
+                let pref = Preference::from_values((p.f)(&q.candidate), (p.f)(&q.incumbent), 1e-4);
+                opt.tell(Answer::new(pref))?;
+                let dt = t0.elapsed().as_secs_f64();
+                if opt.recalibrations().len() > recals {
+                    recal_s.push(dt);
+                } else if q.phase == glis::Phase::Active {
+                    active_s.push(dt);
+                }
+            }
+            let best = opt.best().ok_or("no best")?;
+            let gap = (p.f)(best) - p.f_star;
+            println!(
+                "{}",
+                serde_json::json!({"impl": "rust", "problem": p.name, "seed": seed, "gap": gap,
+                    "f_star": p.f_star, "active_s": active_s, "recal_s": recal_s})
+            );
+        }
+    }
+    Ok(())
+}
