@@ -122,9 +122,65 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
+/// Pose error `[p_target − p(q); vee(skew(R_target·R(q)ᵀ))]` (the skew part is accurate for
+/// the small rotations Newton steps see, unlike an angle taken from the trace).
+fn pose_error(q: &Joints, m: &Matrix4<f64>) -> nalgebra::Vector6<f64> {
+    let f = fk_matrix(q);
+    let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0) * f.fixed_view::<3, 3>(0, 0).transpose();
+    let w = Vector3::new(
+        (r[(2, 1)] - r[(1, 2)]) / 2.0,
+        (r[(0, 2)] - r[(2, 0)]) / 2.0,
+        (r[(1, 0)] - r[(0, 1)]) / 2.0,
+    );
+    nalgebra::Vector6::new(
+        m[(0, 3)] - f[(0, 3)],
+        m[(1, 3)] - f[(1, 3)],
+        m[(2, 3)] - f[(2, 3)],
+        w.x,
+        w.y,
+        w.z,
+    )
+}
+
+/// A few Newton steps on the pose error: the closed form loses digits near the shoulder and
+/// elbow singularities (acos of arguments near ±1); this restores them.
+fn polish(mut q: Joints, m: &Matrix4<f64>) -> Joints {
+    const H: f64 = 1e-7;
+    for _ in 0..4 {
+        if (fk_matrix(&q) - m).abs().max() < 1e-13 {
+            break;
+        }
+        let e = pose_error(&q, m);
+        let mut jac = nalgebra::Matrix6::<f64>::zeros();
+        for j in 0..6 {
+            let mut qh = q;
+            qh[j] += H;
+            jac.set_column(j, &((e - pose_error(&qh, m)) / H));
+        }
+        if jac.iter().any(|x| !x.is_finite()) {
+            break;
+        }
+        // Bounded iterations: nalgebra's plain `svd` has no iteration cap.
+        let Some(svd) = jac.try_svd(true, true, 1e-15, 200) else {
+            break;
+        };
+        let Ok(dq) = svd.solve(&e, 1e-9) else {
+            break;
+        };
+        if dq.iter().any(|x| !x.is_finite()) || dq.amax() > 0.1 {
+            break;
+        }
+        for j in 0..6 {
+            q[j] += dq[j];
+        }
+    }
+    q
+}
+
 /// All analytic IK solutions of a flange pose (up to 8), each joint wrapped to (−π, π].
 /// At a singularity (wrist 2 at 0, or the wrist centre on the base axis) the free joint is
-/// set to 0. Every returned solution satisfies `fk(q) ≈ pose` to 1e-9.
+/// set to 0. Every returned solution satisfies `fk(q) ≈ pose` to 1e-9; at the elbow
+/// singularity (θ3 ≈ 0, arm stretched) the joint values themselves are only good to ≈1e-8 rad.
 ///
 /// # Examples
 /// ```
@@ -191,9 +247,14 @@ pub fn ik(pose: &Isometry3<f64>) -> Result<Vec<Joints>> {
                 let t2 = -py.atan2(-px) + (a3 * t3.sin() / n).clamp(-1.0, 1.0).asin();
                 let t34 = rigid_inverse(&dh(2, t3)) * rigid_inverse(&dh(1, t2)) * t14;
                 let t4 = t34[(1, 0)].atan2(t34[(0, 0)]);
-                let q = [t1, t2, t3, t4, t5, t6].map(wrap_angle);
+                let q = polish([t1, t2, t3, t4, t5, t6], &m).map(wrap_angle);
                 let err = (fk_matrix(&q) - m).abs().max();
-                if err < 1e-9 {
+                let duplicate = out.iter().any(|o: &Joints| {
+                    o.iter()
+                        .zip(&q)
+                        .all(|(a, b)| wrap_angle(a - b).abs() < 1e-9)
+                });
+                if err < 1e-9 && !duplicate {
                     out.push(q);
                 }
             }

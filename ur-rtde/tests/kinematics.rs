@@ -188,7 +188,14 @@ proptest! {
 
     #[test]
     fn ik_nearest_from_a_close_seed_returns_the_configuration(q in joints(), dq in prop::array::uniform6(-0.01f64..0.01)) {
-        prop_assume!(q[4].sin().abs() > 0.05);
+        // Away from the wrist (θ5 = 0) and elbow (θ3 = 0) singularities, where acos loses
+        // precision (≈1e-8 rad at θ3 = 0).
+        prop_assume!(q[4].sin().abs() > 0.05 && q[2].sin().abs() > 0.05);
+        // ...and the shoulder singularity (wrist centre on the cylinder of radius d4 about the
+        // base axis), where the two shoulder branches come arbitrarily close to each other.
+        let t = fk_matrix(&q);
+        let (wx, wy) = (t[(0, 3)] - t[(0, 2)] * DH_D[5], t[(1, 3)] - t[(1, 2)] * DH_D[5]);
+        prop_assume!(wx.hypot(wy) - DH_D[3] > 0.05);
         let seed: Joints = std::array::from_fn(|j| q[j] + dq[j]);
         let near = ik_nearest(&fk(&q), &seed, &JointLimits::ur5e()).unwrap();
         let e = near.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
