@@ -398,7 +398,7 @@ fn stream_out(
             if snap.tick < next_due {
                 continue;
             }
-            next_due = snap.tick - snap.tick % period + period;
+            next_due = snap.tick + period;
             o.encode(&snap, version, &mut buf);
         }
         let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());

@@ -1,0 +1,542 @@
+//! Our client against the simulator over TCP: the ur_rtde interop scenario, several clients,
+//! NOT_FOUND/IN_USE, v1, watchdog, and robustness against malformed packets and vanishing
+//! clients. Rates are judged by controller timestamps, never by wall-clock time.
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+use ur_rtde::client::{ClientConfig, RtdeClient};
+use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
+use ur_rtde::dashboard::{DashboardClient, ProgramRunState, RobotMode, SafetyStatus};
+use ur_rtde::protocol::*;
+use ur_rtde::sim::{SimConfig, SimHandle, Simulator};
+use ur_rtde::{Error, ProtocolError};
+
+fn sim(lockstep: bool) -> SimHandle {
+    Simulator::start(SimConfig {
+        lockstep,
+        ..SimConfig::ephemeral()
+    })
+    .unwrap()
+}
+
+fn client(s: &SimHandle) -> RtdeClient {
+    RtdeClient::connect("127.0.0.1", s.rtde_addr().port(), ClientConfig::default()).unwrap()
+}
+
+fn control(s: &SimHandle, watchdog_hz: f64) -> RobotControl {
+    let cfg = ControlConfig {
+        script_port: s.script_addr().port(),
+        watchdog_hz,
+        ..ControlConfig::default()
+    };
+    RobotControl::connect("127.0.0.1", s.rtde_addr().port(), cfg).unwrap()
+}
+
+fn steps(ts: &[f64], dt: f64) -> Vec<f64> {
+    ts.windows(2).map(|w| (w[1] - w[0]) / dt).collect()
+}
+
+/// The interop scenario with our own client: timestamps in steps of 0.002 s, values change
+/// while servo_j runs, the joints reach the target.
+#[test]
+fn receive_and_servo_scenario_real_time() {
+    let s = sim(false);
+    let mut rx = client(&s);
+    assert_eq!(rx.version(), Version::V2);
+    rx.setup_outputs(&["timestamp", "actual_q"], 500.0).unwrap();
+    rx.start().unwrap();
+    let mut ctl = control(&s, 10.0);
+    let q0 = ctl.last_state().unwrap().actual_q.unwrap();
+    let mut ts = Vec::new();
+    let mut q_seen = Vec::new();
+    let mut q = q0;
+    for k in 0..500 {
+        q[0] = q0[0] + 0.2 * (k as f64 + 1.0) / 500.0;
+        ctl.servo_j(&q, &ServoParams::default()).unwrap();
+        ctl.state().unwrap();
+        let st = rx.receive().unwrap();
+        ts.push(st.f64("timestamp").unwrap());
+        q_seen.push(st.vector6("actual_q").unwrap()[0]);
+    }
+    for _ in 0..200 {
+        ctl.idle().unwrap();
+        ctl.state().unwrap();
+    }
+    let st = steps(&ts, 0.002);
+    assert!(
+        st.iter()
+            .all(|x| *x >= 0.999 && (x - x.round()).abs() < 1e-6),
+        "{st:?}"
+    );
+    let ones = st.iter().filter(|x| x.round() == 1.0).count();
+    assert!(ones * 2 >= st.len(), "{ones}/{}", st.len());
+    assert!(
+        q_seen.windows(2).any(|w| w[1] != w[0]),
+        "values change while moving"
+    );
+    let end = ctl.state().unwrap().actual_q.unwrap();
+    assert!((end[0] - (q0[0] + 0.2)).abs() < 1e-6, "{}", end[0] - q0[0]);
+    ctl.stop_script().unwrap();
+}
+
+#[test]
+fn lockstep_servo_tracks_exactly_and_speed_stop_work() {
+    let s = sim(true);
+    let mut ctl = control(&s, 10.0);
+    let q0 = ctl.last_state().unwrap().actual_q.unwrap();
+    let t0 = ctl.last_state().unwrap().timestamp.unwrap();
+    let mut q = q0;
+    let mut last = None;
+    for k in 0..1000 {
+        q[1] = q0[1] - 0.3 * (1.0 - (k as f64 * 0.002 * 2.0).cos()) / 2.0;
+        last = Some(ctl.step_servo_j(&q, &ServoParams::default()).unwrap());
+    }
+    let last = last.unwrap();
+    assert!(
+        (last.timestamp.unwrap() - t0 - 2.0).abs() < 1e-9,
+        "one cycle per command"
+    );
+    assert!((last.actual_q.unwrap()[1] - q[1]).abs() < 1e-6);
+    assert_eq!(ctl.stats().missed_cycles, 0);
+    // speed_j: joint 5 at 0.5 rad/s for 0.5 s.
+    for _ in 0..250 {
+        ctl.speed_j(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.5], 5.0).unwrap();
+        ctl.state().unwrap();
+    }
+    let moving = ctl.last_state().unwrap().actual_qd.unwrap()[5];
+    assert!((moving - 0.5).abs() < 1e-9);
+    for _ in 0..100 {
+        ctl.stop_j(5.0).unwrap();
+        ctl.state().unwrap();
+    }
+    assert!(ctl
+        .last_state()
+        .unwrap()
+        .actual_qd
+        .unwrap()
+        .iter()
+        .all(|v| *v == 0.0));
+    // Targets are validated before sending.
+    let mut bad = q;
+    bad[2] = 7.0;
+    assert!(matches!(
+        ctl.servo_j(&bad, &ServoParams::default()),
+        Err(Error::OutOfLimits { joint: 2, .. })
+    ));
+    assert!(matches!(
+        ctl.speed_j(&[0.0, 0.0, 0.0, 0.0, 0.0, 4.0], 1.0),
+        Err(Error::OutOfLimits { joint: 5, .. })
+    ));
+    assert!(matches!(
+        ctl.stop_j(f64::NAN),
+        Err(Error::InvalidParameter { .. })
+    ));
+    ctl.stop_script().unwrap();
+}
+
+#[test]
+fn four_clients_stream_and_frequencies_decimate() {
+    let s = sim(false);
+    let mut cs: Vec<RtdeClient> = (0..4).map(|_| client(&s)).collect();
+    for (i, c) in cs.iter_mut().enumerate() {
+        let f = if i == 3 { 125.0 } else { 500.0 };
+        c.setup_outputs(&["timestamp"], f).unwrap();
+        c.start().unwrap();
+    }
+    for (i, c) in cs.iter_mut().enumerate() {
+        let ts: Vec<f64> = (0..40)
+            .map(|_| c.receive().unwrap().f64("timestamp").unwrap())
+            .collect();
+        let dt = if i == 3 { 0.008 } else { 0.002 };
+        let st = steps(&ts, dt);
+        assert!(
+            st.iter()
+                .all(|x| *x >= 0.999 && (x - x.round()).abs() < 1e-6),
+            "client {i}: {st:?}"
+        );
+    }
+    assert_eq!(s.rtde_clients(), 4);
+}
+
+#[test]
+fn not_found_in_use_and_recipe_ids_per_connection() {
+    let s = sim(false);
+    let mut a = client(&s);
+    let mut b = client(&s);
+    match a.setup_outputs(&["timestamp", "no_such_field", "actual_q", "bogus"], 500.0) {
+        Err(Error::NotFound { fields }) => assert_eq!(fields, vec!["no_such_field", "bogus"]),
+        other => panic!("{other:?}"),
+    }
+    let r1 = a.setup_inputs(&["input_int_register_24"]).unwrap();
+    let r2 = a
+        .setup_inputs(&["input_int_register_24", "input_double_register_24"])
+        .unwrap();
+    assert_eq!((r1.id, r2.id), (1, 2));
+    match b.setup_inputs(&["input_double_register_30", "input_int_register_24"]) {
+        Err(Error::InUse { fields }) => assert_eq!(fields, vec!["input_int_register_24"]),
+        other => panic!("{other:?}"),
+    }
+    // b's first valid recipe is id 1 on its own connection.
+    assert_eq!(b.setup_inputs(&["input_double_register_30"]).unwrap().id, 1);
+    // When a disconnects its inputs are free again.
+    drop(a);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(b.setup_inputs(&["input_int_register_24"]).unwrap().id, 2);
+    // Frequencies are checked before sending.
+    assert!(matches!(
+        b.setup_outputs(&["timestamp"], 501.0),
+        Err(Error::InvalidFrequency { .. })
+    ));
+}
+
+fn raw_connect(s: &SimHandle) -> TcpStream {
+    let t = TcpStream::connect(s.rtde_addr()).unwrap();
+    t.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    t
+}
+
+fn read_reply(t: &mut TcpStream, fb: &mut FrameBuffer, v: Version) -> Reply {
+    let mut buf = [0u8; 4096];
+    loop {
+        if let Some(r) = fb.next_reply(v).unwrap() {
+            return r;
+        }
+        let n = t.read(&mut buf).unwrap();
+        assert!(n > 0, "closed");
+        fb.push(&buf[..n]);
+    }
+}
+
+#[test]
+fn protocol_v1_data_packages_have_no_recipe_id() {
+    let s = sim(false);
+    let mut t = raw_connect(&s);
+    let mut fb = FrameBuffer::default();
+    t.write_all(
+        &Request::RequestProtocolVersion(1)
+            .to_bytes(Version::V1)
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V1),
+        Reply::ProtocolVersion { accepted: true }
+    );
+    let o = Request::SetupOutputs {
+        frequency_hz: None,
+        names: vec!["timestamp".into()],
+    };
+    t.write_all(&o.to_bytes(Version::V1).unwrap()).unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V1),
+        Reply::SetupOutputs {
+            recipe_id: None,
+            types: vec![SetupType::Type(FieldType::Double)]
+        }
+    );
+    t.write_all(&Request::Start.to_bytes(Version::V1).unwrap())
+        .unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V1),
+        Reply::Start { accepted: true }
+    );
+    match read_reply(&mut t, &mut fb, Version::V1) {
+        Reply::DataPackage {
+            recipe_id: None,
+            payload,
+        } => assert_eq!(payload.len(), 8),
+        other => panic!("{other:?}"),
+    }
+    // Version 3 is refused.
+    let mut t2 = raw_connect(&s);
+    let mut fb2 = FrameBuffer::default();
+    t2.write_all(
+        &Request::RequestProtocolVersion(3)
+            .to_bytes(Version::V1)
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        read_reply(&mut t2, &mut fb2, Version::V1),
+        Reply::ProtocolVersion { accepted: false }
+    );
+}
+
+/// Garbage, truncated, oversized and unknown-type packages: a text message, the simulator
+/// survives and another client keeps streaming.
+#[test]
+fn malformed_packages_get_text_errors_and_others_keep_streaming() {
+    let s = sim(false);
+    let mut good = client(&s);
+    good.setup_outputs(&["timestamp"], 500.0).unwrap();
+    good.start().unwrap();
+    let t_before = good.receive().unwrap().f64("timestamp").unwrap();
+
+    let mut t = raw_connect(&s);
+    let mut fb = FrameBuffer::default();
+    t.write_all(
+        &Request::RequestProtocolVersion(2)
+            .to_bytes(Version::V1)
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::ProtocolVersion { accepted: true }
+    );
+    // Unknown type.
+    t.write_all(&[0, 4, b'Z', 1]).unwrap();
+    let is_error_text = |r: &Reply, needle: &str| matches!(r, Reply::TextMessage(m) if m.level == MessageLevel::Error && m.message.contains(needle));
+    let r = read_reply(&mut t, &mut fb, Version::V2);
+    assert!(is_error_text(&r, "unknown package type"), "{r:?}");
+    // Wrong payload for a start package.
+    t.write_all(&[0, 5, b'S', 1, 2]).unwrap();
+    let r = read_reply(&mut t, &mut fb, Version::V2);
+    assert!(is_error_text(&r, "payload"), "{r:?}");
+    // Oversized name list (3000 bytes > 2048).
+    let mut big = vec![0, 0, b'I'];
+    big.extend(std::iter::repeat_n(b'a', 3000));
+    let n = big.len() as u16;
+    big[..2].copy_from_slice(&n.to_be_bytes());
+    t.write_all(&big).unwrap();
+    let r = read_reply(&mut t, &mut fb, Version::V2);
+    assert!(is_error_text(&r, "exceeds"), "{r:?}");
+    // Data for an unknown input recipe: a warning.
+    t.write_all(&[0, 8, b'U', 9, 0, 0, 0, 1]).unwrap();
+    let r = read_reply(&mut t, &mut fb, Version::V2);
+    assert!(
+        matches!(&r, Reply::TextMessage(m) if m.level == MessageLevel::Warning),
+        "{r:?}"
+    );
+    // The connection still works.
+    t.write_all(&Request::GetUrcontrolVersion.to_bytes(Version::V2).unwrap())
+        .unwrap();
+    assert!(matches!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::UrcontrolVersion(_)
+    ));
+    // A framing error (size < 3) closes this connection only.
+    t.write_all(&[0, 1, 0xff]).unwrap();
+    let r = read_reply(&mut t, &mut fb, Version::V2);
+    assert!(is_error_text(&r, "closing"), "{r:?}");
+    let mut rest = Vec::new();
+    let _ = t.read_to_end(&mut rest);
+    // A truncated package, then the client vanishes mid-stream.
+    let mut t3 = raw_connect(&s);
+    t3.write_all(&[0, 50, b'O', 0x40]).unwrap();
+    drop(t3);
+    // The good client kept streaming throughout.
+    let mut last = t_before;
+    for _ in 0..50 {
+        let t = good.receive().unwrap().f64("timestamp").unwrap();
+        assert!(t > last);
+        last = t;
+    }
+    assert!(s.counters().protocol_errors >= 4);
+}
+
+#[test]
+fn a_client_that_vanishes_mid_stream_does_not_disturb_others() {
+    let s = sim(false);
+    let mut keep = client(&s);
+    keep.setup_outputs(&["timestamp", "actual_q"], 500.0)
+        .unwrap();
+    keep.start().unwrap();
+    for _ in 0..3 {
+        let mut gone = client(&s);
+        gone.setup_outputs(&ur_rtde::protocol::UR_RTDE_DEFAULT_RECIPE, 500.0)
+            .unwrap();
+        gone.start().unwrap();
+        gone.receive().unwrap();
+        drop(gone); // no pause, just gone
+    }
+    let ts: Vec<f64> = (0..100)
+        .map(|_| keep.receive().unwrap().f64("timestamp").unwrap())
+        .collect();
+    assert!(steps(&ts, 0.002).iter().all(|x| *x >= 0.999));
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(s.rtde_clients(), 1);
+}
+
+#[test]
+fn stalled_control_loop_triggers_the_watchdog_stop() {
+    let s = sim(false);
+    let mut ctl = control(&s, 20.0);
+    for _ in 0..20 {
+        ctl.idle().unwrap();
+        ctl.state().unwrap();
+    }
+    // The loop stalls for 300 ms (> 1/20 Hz): the controller stops the program.
+    std::thread::sleep(Duration::from_millis(300));
+    let mut err = None;
+    for _ in 0..500 {
+        match ctl.state() {
+            Ok(_) => {}
+            Err(e) => {
+                err = Some(e);
+                break;
+            }
+        }
+    }
+    assert!(
+        matches!(
+            err,
+            Some(Error::ProgramNotRunning {
+                runtime_state: 1,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
+    assert_eq!(s.counters().watchdog_trips, 1);
+    assert!(s.log().iter().any(|m| m.contains("watchdog")));
+}
+
+#[test]
+fn client_survives_server_close_and_reconnects() {
+    let s = sim(false);
+    let mut c = client(&s);
+    c.setup_outputs(&["timestamp"], 500.0).unwrap();
+    let inp = c.setup_inputs(&["input_int_register_40"]).unwrap();
+    c.start().unwrap();
+    c.receive().unwrap();
+    c.reconnect().unwrap();
+    assert_eq!(c.input_recipes()[0].id, inp.id);
+    c.send(&inp, &[Value::Int32(1)]).unwrap();
+    assert!(c.receive().unwrap().f64("timestamp").unwrap() > 0.0);
+    // The simulator goes away: a typed error, not a hang or a panic.
+    drop(s);
+    let mut err = None;
+    for _ in 0..2000 {
+        if let Err(e) = c.receive() {
+            err = Some(e);
+            break;
+        }
+    }
+    assert!(
+        matches!(
+            err,
+            Some(Error::Closed { .. } | Error::Timeout { .. } | Error::Io { .. })
+        ),
+        "{err:?}"
+    );
+}
+
+/// A fake controller that answers the handshake with garbage: typed errors, no panic.
+#[test]
+fn client_rejects_garbage_from_a_server() {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = l.local_addr().unwrap().port();
+    let h = std::thread::spawn(move || {
+        let (mut s, _) = l.accept().unwrap();
+        let mut buf = [0u8; 64];
+        let _ = s.read(&mut buf);
+        // An M first (must be surfaced, not taken as the reply), then a malformed V reply.
+        let m = Reply::TextMessage(TextMessage {
+            level: MessageLevel::Info,
+            message: "hi".into(),
+            source: "x".into(),
+        });
+        s.write_all(&m.to_bytes(Version::V1).unwrap()).unwrap();
+        s.write_all(&[0, 6, b'V', 1, 2, 3]).unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+    });
+    let cfg = ClientConfig {
+        timeout: Duration::from_millis(500),
+        ..ClientConfig::default()
+    };
+    let r = RtdeClient::connect("127.0.0.1", port, cfg);
+    assert!(
+        matches!(
+            r,
+            Err(Error::Protocol(ProtocolError::PayloadLength {
+                ptype: b'V',
+                ..
+            }))
+        ),
+        "{r:?}"
+    );
+    h.join().unwrap();
+    // Nothing listening: a typed I/O error naming the address.
+    let r = RtdeClient::connect("127.0.0.1", port, cfg);
+    assert!(
+        matches!(&r, Err(Error::Io { context, .. }) if context.contains(&port.to_string())),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn dashboard_commands_and_program_state() {
+    let s = sim(false);
+    let mut d = DashboardClient::connect(
+        "127.0.0.1",
+        s.dashboard_addr().port(),
+        Duration::from_secs(1),
+    )
+    .unwrap();
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::Running);
+    assert_eq!(d.safety_status().unwrap(), SafetyStatus::Normal);
+    d.power_off().unwrap();
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::PowerOff);
+    d.power_on().unwrap();
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::Idle);
+    d.brake_release().unwrap();
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::Running);
+    assert!(
+        matches!(d.play(), Err(Error::Dashboard { .. })),
+        "nothing loaded"
+    );
+    d.load("paint.urp").unwrap();
+    d.play().unwrap();
+    assert_eq!(
+        d.program_state().unwrap(),
+        ur_rtde::dashboard::ProgramState {
+            state: ProgramRunState::Playing,
+            program: "paint.urp".into()
+        }
+    );
+    assert!(d.running().unwrap());
+    d.pause().unwrap();
+    assert_eq!(d.program_state().unwrap().state, ProgramRunState::Paused);
+    d.stop().unwrap();
+    assert!(!d.running().unwrap());
+    assert_eq!(d.polyscope_version().unwrap().numbers, [5, 21, 0, 1215]);
+    assert!(d.is_in_remote_control().unwrap());
+    assert!(d
+        .command("make coffee")
+        .unwrap()
+        .starts_with("could not understand"));
+    assert!(matches!(d.command("a\nb"), Err(Error::Dashboard { .. })));
+    // A dashboard stop ends our control program.
+    let mut ctl = control(&s, 10.0);
+    ctl.idle().unwrap();
+    ctl.state().unwrap();
+    d.stop().unwrap();
+    let mut stopped = false;
+    for _ in 0..100 {
+        ctl.idle().unwrap();
+        if ctl.state().is_err() {
+            stopped = true;
+            break;
+        }
+    }
+    assert!(stopped);
+    d.quit().unwrap();
+}
+
+#[test]
+fn unknown_scripts_are_counted_not_run() {
+    let s = sim(false);
+    ur_rtde::control::upload(
+        "127.0.0.1",
+        s.script_addr().port(),
+        "def other():\n  textmsg(1)\nend\n",
+        ClientConfig::default(),
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(s.counters().unknown_scripts, 1);
+    assert_eq!(s.snapshot().runtime_state, ur_rtde::sim::runtime::STOPPED);
+}
