@@ -346,7 +346,7 @@ fn a_client_that_vanishes_mid_stream_does_not_disturb_others() {
     keep.start().unwrap();
     for _ in 0..3 {
         let mut gone = client(&s);
-        gone.setup_outputs(&ur_rtde::protocol::UR_RTDE_DEFAULT_RECIPE, 500.0)
+        gone.setup_outputs(ur_rtde::protocol::UR_RTDE_DEFAULT_RECIPE, 500.0)
             .unwrap();
         gone.start().unwrap();
         gone.receive().unwrap();
