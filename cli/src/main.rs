@@ -11,6 +11,7 @@ mod dmp_cmd;
 mod fsutil;
 mod metrics;
 mod pbo;
+mod plots;
 mod robot;
 mod session;
 #[allow(dead_code)] // used by the command modules as they land

@@ -1,0 +1,363 @@
+//! Pictures of the ergonomics metrics, as SVG and PNG: the x dispersion of the hand (static
+//! test vs the two clusters of the optimised test, the paper's Fig. "lateral_ergonomics") and
+//! the dispersion of the shoulder ratio ξ (Fig. "Gaussians_z", with the ξ = 1 limit dashed).
+//!
+//! The functions take plain data (one panel per participant), so the demo and the `metrics`
+//! commands share them. Text in PNGs is drawn with a DejaVu Sans subset shipped in
+//! `assets/fonts` (plotters' `ab_glyph` feature): no system font is needed.
+
+use anyhow::{anyhow, Context};
+use ergo_metrics::ClusterSummary;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+const STATIC: RGBColor = RGBColor(46, 160, 67);
+const OPT_1: RGBColor = RGBColor(31, 90, 200);
+const OPT_2: RGBColor = RGBColor(214, 39, 40);
+const PANEL_W: u32 = 420;
+const PANEL_H: u32 = 320;
+
+/// Registers the shipped font for plotters' bitmap text (once per process).
+pub(crate) fn register_font() -> anyhow::Result<()> {
+    static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *ONCE.get_or_init(|| {
+        [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ]
+        .into_iter()
+        .all(|s| plotters::style::register_font("sans-serif", s, FONT).is_ok())
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(anyhow!("the shipped plot font could not be loaded"))
+    }
+}
+
+/// One participant's data for [`plot_x_dispersion`].
+#[derive(Debug, Clone, Copy)]
+pub struct XPanel<'a> {
+    /// Panel title, e.g. the participant id.
+    pub label: &'a str,
+    /// x (m) of every static-test sample.
+    pub static_x: &'a [f64],
+    /// x (m) of every optimised-test sample.
+    pub opt_x: &'a [f64],
+    /// The two clusters of `opt_x` (by increasing mean), as in the report.
+    pub clusters: &'a [ClusterSummary],
+}
+
+/// One participant's data for [`plot_z_dispersion`].
+#[derive(Debug, Clone, Copy)]
+pub struct ZPanel<'a> {
+    /// Panel title, e.g. the participant id.
+    pub label: &'a str,
+    /// ξ of every static-test sample.
+    pub static_xi: &'a [f64],
+    /// ξ of every optimised-test sample.
+    pub opt_xi: &'a [f64],
+}
+
+fn gauss(x: f64, mean: f64, std: f64) -> f64 {
+    let z = (x - mean) / std;
+    (-0.5 * z * z).exp() / (std * (2.0 * std::f64::consts::PI).sqrt())
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    (m, var.sqrt())
+}
+
+/// A density histogram of `v` over `[lo, hi]` as the corner points of a step line, each bin
+/// scaled by `weight` (the share of the samples it stands for).
+fn step_density(v: &[f64], lo: f64, hi: f64, bins: usize, weight: f64) -> Vec<(f64, f64)> {
+    let width = (hi - lo) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for &x in v {
+        let b = (((x - lo) / width).floor().max(0.0) as usize).min(bins - 1);
+        counts[b] += 1;
+    }
+    let scale = weight / (v.len().max(1) as f64 * width);
+    let mut pts = vec![(lo, 0.0)];
+    for (b, &c) in counts.iter().enumerate() {
+        let x0 = lo + b as f64 * width;
+        let y = c as f64 * scale;
+        pts.push((x0, y));
+        pts.push((x0 + width, y));
+    }
+    pts.push((hi, 0.0));
+    pts
+}
+
+/// Range covering every value with a margin; never empty.
+fn range(values: impl Iterator<Item = f64>, margin: f64) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * margin).max(1e-3);
+    (lo - pad, hi + pad)
+}
+
+/// One curve of a panel: data, its Gaussian, a colour and a legend label.
+struct Curve<'a> {
+    data: &'a [f64],
+    mean: f64,
+    std: f64,
+    weight: f64,
+    color: RGBColor,
+    label: String,
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    x_desc: &str,
+    curves: &[Curve<'_>],
+    limit: Option<f64>,
+) -> anyhow::Result<()> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing: {e}");
+    let (lo, hi) = range(
+        curves
+            .iter()
+            .flat_map(|c| c.data.iter().copied())
+            .chain(limit.map(|l| l + 0.02)),
+        0.08,
+    );
+    let bins = 40;
+    let grid: Vec<f64> = (0..=300)
+        .map(|i| lo + (hi - lo) * f64::from(i) / 300.0)
+        .collect();
+    let mut ymax = 0.0f64;
+    let mut series = Vec::new();
+    for c in curves {
+        let hist = step_density(c.data, lo, hi, bins, c.weight);
+        let pdf: Vec<(f64, f64)> = if c.std > 0.0 {
+            grid.iter()
+                .map(|&x| (x, c.weight * gauss(x, c.mean, c.std)))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        ymax = hist.iter().chain(&pdf).map(|p| p.1).fold(ymax, f64::max);
+        series.push((hist, pdf));
+    }
+    let ymax = if ymax > 0.0 { ymax * 1.12 } else { 1.0 };
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(48)
+        .build_cartesian_2d(lo..hi, 0.0..ymax)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc("density")
+        .label_style(("sans-serif", 12))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    for (c, (hist, pdf)) in curves.iter().zip(series) {
+        chart
+            .draw_series(LineSeries::new(hist, c.color.mix(0.45).stroke_width(1)))
+            .map_err(err)?;
+        let color = c.color;
+        chart
+            .draw_series(AreaSeries::new(pdf.clone(), 0.0, c.color.mix(0.18)))
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new(pdf, c.color.stroke_width(2)))
+            .map_err(err)?
+            .label(c.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    if let Some(l) = limit {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(l, 0.0), (l, ymax)],
+                6,
+                4,
+                OPT_2.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!("ξ = {l}"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], OPT_2.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 12))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+/// A panel that can draw itself on any plotters backend.
+trait Panel {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> anyhow::Result<()>;
+}
+
+impl Panel for XPanel<'_> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        x_panel(area, self)
+    }
+}
+
+impl Panel for ZPanel<'_> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        z_panel(area, self)
+    }
+}
+
+/// Draws panels on a grid of at most four columns in one backend.
+fn draw_grid<DB: DrawingBackend, P: Panel>(
+    root: DrawingArea<DB, Shift>,
+    panels: &[P],
+) -> anyhow::Result<()> {
+    root.fill(&WHITE).map_err(|e| anyhow!("drawing: {e}"))?;
+    let cols = panels.len().clamp(1, 4);
+    let rows = panels.len().div_ceil(cols).max(1);
+    for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
+        p.draw(area)?;
+    }
+    root.present()
+        .map_err(|e| anyhow!("writing the picture: {e}"))?;
+    Ok(())
+}
+
+fn grid_size(n: usize) -> (u32, u32) {
+    let cols = n.clamp(1, 4) as u32;
+    let rows = n.div_ceil(4).max(1) as u32;
+    (PANEL_W * cols, PANEL_H * rows)
+}
+
+/// Writes `DIR/STEM.svg` and `DIR/STEM.png` with [`draw_grid`] on both backends.
+fn write_both<P: Panel>(dir: &Path, stem: &str, panels: &[P]) -> anyhow::Result<Vec<PathBuf>> {
+    if panels.is_empty() {
+        return Err(anyhow!("nothing to plot for {stem}"));
+    }
+    register_font()?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let size = grid_size(panels.len());
+    let svg = dir.join(format!("{stem}.svg"));
+    draw_grid(SVGBackend::new(&svg, size).into_drawing_area(), panels)
+        .with_context(|| format!("writing {}", svg.display()))?;
+    let png = dir.join(format!("{stem}.png"));
+    draw_grid(BitMapBackend::new(&png, size).into_drawing_area(), panels)
+        .with_context(|| format!("writing {}", png.display()))?;
+    Ok(vec![svg, png])
+}
+
+fn x_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &XPanel<'_>,
+) -> anyhow::Result<()> {
+    // Each cluster's histogram shows only its own samples (clusters are x intervals).
+    let split: Vec<Vec<f64>> = p
+        .clusters
+        .iter()
+        .map(|c| {
+            p.opt_x
+                .iter()
+                .copied()
+                .filter(|&x| x >= c.min && x <= c.max)
+                .collect()
+        })
+        .collect();
+    let (m, s) = mean_std(p.static_x);
+    let mut curves = vec![Curve {
+        data: p.static_x,
+        mean: m,
+        std: s,
+        weight: 1.0,
+        color: STATIC,
+        label: format!("static σ = {s:.3} m"),
+    }];
+    let n_opt = p.opt_x.len().max(1) as f64;
+    for (j, (c, members)) in p.clusters.iter().zip(&split).enumerate() {
+        curves.push(Curve {
+            data: members,
+            mean: c.mean,
+            std: c.std,
+            weight: c.size as f64 / n_opt,
+            color: if j == 0 { OPT_1 } else { OPT_2 },
+            label: format!("opt. cluster {} σ = {:.3} m", j + 1, c.std),
+        });
+    }
+    draw_panel(
+        area,
+        &format!("{}: lateral (x)", p.label),
+        "x (m)",
+        &curves,
+        None,
+    )
+}
+
+fn z_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &ZPanel<'_>,
+) -> anyhow::Result<()> {
+    let (ms, ss) = mean_std(p.static_xi);
+    let (mo, so) = mean_std(p.opt_xi);
+    let curves = [
+        Curve {
+            data: p.static_xi,
+            mean: ms,
+            std: ss,
+            weight: 1.0,
+            color: STATIC,
+            label: format!("static σ = {ss:.3}"),
+        },
+        Curve {
+            data: p.opt_xi,
+            mean: mo,
+            std: so,
+            weight: 1.0,
+            color: OPT_1,
+            label: format!("optimised σ = {so:.3}"),
+        },
+    ];
+    draw_panel(
+        area,
+        &format!("{}: overhead (ξ = h_G / h_S)", p.label),
+        "ξ",
+        &curves,
+        Some(1.0),
+    )
+}
+
+/// Writes `DIR/STEM.svg` and `DIR/STEM.png`: for each panel, the density of the static x
+/// (green) and of the two clusters of the optimised x (blue, red), each as a histogram and the
+/// Gaussian with the cluster's mean and σ. Returns the paths written.
+pub fn plot_x_dispersion(
+    dir: &Path,
+    stem: &str,
+    panels: &[XPanel<'_>],
+) -> anyhow::Result<Vec<PathBuf>> {
+    write_both(dir, stem, panels)
+}
+
+/// Writes `DIR/STEM.svg` and `DIR/STEM.png`: for each panel, the density of ξ in the static
+/// test (green) and the optimised test (blue), histogram and Gaussian, with the ξ = 1 shoulder
+/// limit dashed red. Returns the paths written.
+pub fn plot_z_dispersion(
+    dir: &Path,
+    stem: &str,
+    panels: &[ZPanel<'_>],
+) -> anyhow::Result<Vec<PathBuf>> {
+    write_both(dir, stem, panels)
+}
