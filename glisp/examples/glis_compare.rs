@@ -127,6 +127,28 @@ fn problems() -> Vec<Problem> {
     ]
 }
 
+/// Knobs for choosing the PSO termination by benchmark: `GLIS_PSO_ITERS`, `GLIS_PSO_STALL`,
+/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1).
+fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
+    let var = |k: &str| std::env::var(k).ok();
+    if let Some(v) = var("GLIS_PSO_ITERS") {
+        s.pso.max_iterations = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_PSO_STALL") {
+        s.pso.stall_iterations = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_PSO_PARTICLES") {
+        s.pso.particles = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_PSO_POLISH") {
+        s.pso.polish = v == "1";
+    }
+    if let Some(v) = var("GLIS_RECALIBRATE") {
+        s.recalibrate = v == "1";
+    }
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let seeds: u64 = args.get(1).map_or(Ok(20), |s| s.parse())?;
@@ -137,12 +159,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         for seed in first..first + seeds {
-            let settings = Settings {
+            let mut settings = Settings {
                 budget: p.budget,
                 initial: Some(p.initial),
                 seed,
                 ..Default::default()
             };
+            tune(&mut settings)?;
             let mut opt = Glisp::new(Bounds::new(p.lower.clone(), p.upper.clone())?, settings)?;
             let (mut active_s, mut recal_s) = (Vec::new(), Vec::new());
             while !opt.is_done() {
@@ -163,7 +186,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "{}",
                 serde_json::json!({"impl": "rust", "problem": p.name, "seed": seed, "gap": gap,
-                    "f_star": p.f_star, "active_s": active_s, "recal_s": recal_s})
+                    "f_star": p.f_star, "active_s": active_s, "recal_s": recal_s,
+                    "epsilons": opt.recalibrations().iter().map(|r| r.epsilon_after).collect::<Vec<_>>()})
             );
         }
     }

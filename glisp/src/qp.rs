@@ -286,6 +286,26 @@ pub(crate) fn fit_weights(
     Refitter::new(phi.nrows(), pairs, best, p).solve(phi, p.epsilon, None)
 }
 
+/// Answers as the query protocol makes them (each sample compared with the best so far),
+/// from known values `f`: `(pairs, best)`.
+#[cfg(test)]
+pub(crate) fn protocol_pairs(xs: &[Vec<f64>], f: impl Fn(&[f64]) -> f64) -> (Vec<Pair>, usize) {
+    let mut best = 0;
+    let mut pairs = Vec::new();
+    for k in 1..xs.len() {
+        let preference = Preference::from_values(f(&xs[k]), f(&xs[best]), 1e-4);
+        pairs.push(Pair {
+            first: k,
+            second: best,
+            preference,
+        });
+        if preference == Preference::Better {
+            best = k;
+        }
+    }
+    (pairs, best)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -389,20 +409,7 @@ mod tests {
             .iter()
             .map(|&x| vec![x, 0.5 * x * x])
             .collect();
-        let f = |x: &[f64]| (x[0] - 0.2).powi(2);
-        let mut best = 0;
-        let mut pairs = Vec::new();
-        for k in 1..xs.len() {
-            let preference = Preference::from_values(f(&xs[k]), f(&xs[best]), 1e-4);
-            pairs.push(Pair {
-                first: k,
-                second: best,
-                preference,
-            });
-            if preference == Preference::Better {
-                best = k;
-            }
-        }
+        let (pairs, best) = protocol_pairs(&xs, |x| (x[0] - 0.2).powi(2));
         let phi = rbf_matrix(&xs, 1.3, Rbf::InverseQuadratic);
         let mut refit = Refitter::new(xs.len(), &pairs, best, &params());
         for k in (0..xs.len()).filter(|&k| k != best) {

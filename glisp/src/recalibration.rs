@@ -116,6 +116,7 @@ pub(crate) fn recalibrate(
 mod tests {
     use super::*;
     use crate::optimizer::Preference;
+    use crate::qp::protocol_pairs;
 
     #[test]
     fn grid_is_the_papers() {
@@ -143,20 +144,7 @@ mod tests {
             .iter()
             .map(|&x| vec![x])
             .collect();
-        let f = |i: usize| xs[i][0] * xs[i][0];
-        let mut best = 0;
-        let mut pairs = Vec::new();
-        for k in 1..xs.len() {
-            let preference = Preference::from_values(f(k), f(best), 1e-4);
-            pairs.push(Pair {
-                first: k,
-                second: best,
-                preference,
-            });
-            if preference == Preference::Better {
-                best = k;
-            }
-        }
+        let (pairs, best) = protocol_pairs(&xs, |x| x[0] * x[0]);
         (xs, pairs, best)
     }
 

@@ -41,14 +41,14 @@ impl Rbf {
 ///
 /// The search stops after `max_iterations` sweeps, or earlier when the swarm's best value
 /// has not improved by more than `stall_tolerance` for `stall_iterations` sweeps; then, if
-/// `polish` is set, a compass search refines the best particle. Chosen by the benchmark in
-/// the README.
+/// `polish` is set, a compass search refines the best particle. The defaults were chosen by
+/// the benchmark in the README (the polish did not change the final gaps, so it is off).
 ///
 /// # Examples
 /// ```
 /// let pso = glis::PsoSettings::default();
 /// assert_eq!(pso.particles, 20);
-/// assert!(pso.polish);
+/// assert!(!pso.polish);
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -67,7 +67,7 @@ pub struct PsoSettings {
     pub cognitive: f64,
     /// Attraction to the swarm's best φ_g (default 0.5).
     pub social: f64,
-    /// Refine the best particle with a compass search (default true).
+    /// Refine the best particle with a compass search (default false).
     pub polish: bool,
 }
 
@@ -81,7 +81,7 @@ impl Default for PsoSettings {
             inertia: 0.5,
             cognitive: 0.5,
             social: 0.5,
-            polish: true,
+            polish: false,
         }
     }
 }
