@@ -74,6 +74,12 @@ pub struct Clustering1d {
 }
 
 impl Clustering1d {
+    /// The clustering from its clusters.
+    pub(crate) fn from_clusters(clusters: Vec<Cluster>) -> Self {
+        let wcss = clusters.iter().map(|c| c.wcss).sum();
+        Self { clusters, wcss }
+    }
+
     fn from_sorted_cuts(sorted: &[f64], starts: &[usize]) -> Self {
         let mut clusters = Vec::with_capacity(starts.len());
         for (c, &s) in starts.iter().enumerate() {
@@ -123,10 +129,14 @@ fn sorted_finite(values: &[f64], need: usize) -> Result<Vec<f64>, MetricsError> 
 
 /// The optimal split of 1-D data into two clusters (exact 2-means), in O(n log n).
 ///
-/// Sorts the data (radix sort), then evaluates the within-cluster sum of squares of every cut
-/// between two distinct neighbouring values in one pass of prefix sums (of the data shifted by
-/// its median, against cancellation), and keeps the smallest (the first on ties); the
-/// clusters' statistics are recomputed from their members.
+/// Short data (< 4096 values) is sorted and the within-cluster sum of squares of every cut
+/// between two distinct neighbouring values is evaluated in one pass of prefix sums (of the
+/// data shifted by its median, against cancellation); the smallest wins (the first on ties).
+/// Longer data takes an exact bucketed path without a full sort, O(n) for data that are not
+/// pathological: bucket sums give the cost of every cut at a bucket boundary, and a lower bound
+/// for the cuts inside each bucket; only the buckets whose bound beats the best boundary are
+/// sorted and scanned. Either way the clusters' statistics are then recomputed from their
+/// members.
 ///
 /// # Errors
 /// [`MetricsError::NonFiniteValue`], [`MetricsError::TooFewSamples`] for fewer than two
@@ -141,6 +151,17 @@ fn sorted_finite(values: &[f64], need: usize) -> Result<Vec<f64>, MetricsError> 
 /// # Ok::<(), ergo_metrics::MetricsError>(())
 /// ```
 pub fn two_means(values: &[f64]) -> Result<Clustering1d, MetricsError> {
+    two_means_with(values, BUCKET_MIN_LEN)
+}
+
+/// From this length on, [`two_means`] takes the bucketed path.
+const BUCKET_MIN_LEN: usize = 4096;
+
+fn two_means_with(values: &[f64], bucket_min_len: usize) -> Result<Clustering1d, MetricsError> {
+    if values.len() >= bucket_min_len.max(2) {
+        check_finite(values)?;
+        return crate::bucket2::two_means_bucketed(values);
+    }
     let s = sorted_finite(values, 2)?;
     let n = s.len();
     // Prefix sums of the data shifted by its median, so that the sums stay of the order of
@@ -345,6 +366,44 @@ mod tests {
                 sum_sq_dev(l, mean(l)) + sum_sq_dev(r, mean(r))
             })
             .fold(f64::INFINITY, f64::min)
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        // The bucketed path (forced here on short data) is exact too.
+        #[test]
+        fn bucketed_two_means_matches_brute_force(x in prop_oneof![
+            prop::collection::vec((-30i32..30).prop_map(|v| f64::from(v) / 10.0), 2..60),
+            prop::collection::vec(-5.0f64..5.0, 2..60),
+            prop::collection::vec(prop_oneof![-1e3f64..1e3, -1e-3f64..1e-3], 2..60),
+        ]) {
+            let distinct = { let mut s = x.clone(); s.sort_by(f64::total_cmp); s.dedup(); s.len() };
+            match two_means_with(&x, 2) {
+                Ok(c) => {
+                    let b = brute_best_two(&x);
+                    prop_assert!((c.wcss - b).abs() <= 1e-9 * b.max(1e-300), "ours {} brute {}", c.wcss, b);
+                    prop_assert_eq!(c.clusters[0].size + c.clusters[1].size, x.len());
+                    prop_assert!(c.clusters[0].max < c.clusters[1].min);
+                }
+                Err(e) => prop_assert!(distinct == 1 && matches!(e, MetricsError::TooFewDistinct { .. }), "{e:?}"),
+            }
+        }
+
+        #[test]
+        fn bucketed_and_sorted_paths_agree_on_long_data(
+            x in prop::collection::vec(prop_oneof![-1.0f64..1.0, 3.0f64..3.5, Just(0.25)], 2000..6000),
+        ) {
+            let a = two_means_with(&x, 2).unwrap();
+            let b = two_means_with(&x, usize::MAX).unwrap();
+            prop_assert!((a.wcss - b.wcss).abs() <= 1e-9 * b.wcss);
+            prop_assert_eq!(a.clusters[0].size, b.clusters[0].size);
+            for (ca, cb) in a.clusters.iter().zip(&b.clusters) {
+                prop_assert!((ca.mean - cb.mean).abs() <= 1e-13 * (1.0 + cb.mean.abs()));
+                prop_assert!((ca.wcss - cb.wcss).abs() <= 1e-12 * cb.wcss);
+                prop_assert_eq!((ca.min, ca.max), (cb.min, cb.max));
+            }
+        }
     }
 
     #[test]

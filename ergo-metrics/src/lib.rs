@@ -6,6 +6,7 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+mod bucket2;
 pub mod error;
 pub mod kmeans1d;
 pub mod lloyd;
