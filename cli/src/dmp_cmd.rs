@@ -1,17 +1,257 @@
-//! `copaint dmp learn|rollout|check`. Not implemented yet.
+//! `copaint dmp learn|rollout|check`: learn a Cartesian DMP from a demonstration CSV into a
+//! JSON model, and roll a model out to a trajectory CSV (optionally driven by a hand trace).
+
+use anyhow::{anyhow, bail, Context};
+use dmps::{CartesianDmp, Demonstration, DmpError, DmpSettings, Fit, LearnSettings, Theta};
+use nalgebra::UnitQuaternion;
+use std::path::{Path, PathBuf};
 
 /// `copaint dmp` subcommands.
 #[derive(Debug, clap::Subcommand)]
 pub enum DmpCommand {
-    /// Learn a DMP model from a demonstration CSV.
-    Learn {},
-    /// Roll a model out to a trajectory CSV.
-    Rollout {},
+    /// Learn a DMP model from a demonstration CSV (`t,x,y,z,qx,qy,qz,qw`).
+    Learn {
+        /// The demonstration CSV.
+        #[arg(long, value_name = "DEMO.csv")]
+        demo: PathBuf,
+        /// Gaussian basis functions per dimension.
+        #[arg(long, default_value_t = 50)]
+        basis: usize,
+        /// How the forcing weights are fitted.
+        #[arg(long, value_enum, default_value_t = FitArg::Ridge)]
+        fit: FitArg,
+        /// The model JSON to write (atomically).
+        #[arg(short = 'o', long = "out", value_name = "MODEL.json")]
+        out: PathBuf,
+    },
+    /// Roll a model out to a trajectory CSV, from t = 0 every 1/rate s until T = 1/τ̄.
+    Rollout {
+        /// The model JSON.
+        #[arg(long, value_name = "MODEL.json")]
+        model: PathBuf,
+        /// θ = τ̄,k_s,k_m (default: 1/T_demo,0,1, which reproduces the demonstration).
+        #[arg(long, value_name = "TAU,KS,KM")]
+        theta: Option<String>,
+        /// A hand orientation trace (`t,qx,qy,qz,qw`), replayed at its time stamps (latest
+        /// sample at or before each step); without it the hand is still.
+        #[arg(long, value_name = "HAND.csv")]
+        hand: Option<PathBuf>,
+        /// Control rate (Hz).
+        #[arg(long, default_value_t = 500.0)]
+        rate: f64,
+        /// The trajectory CSV to write (atomically).
+        #[arg(short = 'o', long = "out", value_name = "TRAJ.csv")]
+        out: PathBuf,
+    },
     /// Check the UR5e feasibility of a θ on a model.
     Check {},
 }
 
+/// The `--fit` choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FitArg {
+    /// Locally weighted regression (the paper's).
+    Lwr,
+    /// Ridge least squares over all kernels (more accurate on the shared demo).
+    Ridge,
+}
+
+impl From<FitArg> for Fit {
+    fn from(f: FitArg) -> Self {
+        match f {
+            FitArg::Lwr => Fit::Lwr,
+            FitArg::Ridge => Fit::Ridge,
+        }
+    }
+}
+
 /// Runs a `copaint dmp` subcommand.
-pub fn run(_cmd: DmpCommand) -> anyhow::Result<()> {
-    anyhow::bail!("`copaint dmp` is not implemented yet")
+pub fn run(cmd: DmpCommand) -> anyhow::Result<()> {
+    match cmd {
+        DmpCommand::Learn {
+            demo,
+            basis,
+            fit,
+            out,
+        } => learn(&demo, basis, fit.into(), &out),
+        DmpCommand::Rollout {
+            model,
+            theta,
+            hand,
+            rate,
+            out,
+        } => rollout(&model, theta.as_deref(), hand.as_deref(), rate, &out),
+        DmpCommand::Check {} => bail!("`copaint dmp check` is not implemented yet"),
+    }
+}
+
+/// Reads and validates a demonstration CSV; semantic errors name the file, line and column.
+pub fn read_demonstration(path: &Path) -> anyhow::Result<Demonstration> {
+    let traj = crate::trajcsv::read_trajectory(path)?;
+    let pos = traj.pos.as_ref().ok_or_else(|| {
+        anyhow!(
+            "{}:1: a demonstration needs the columns x,y,z",
+            path.display()
+        )
+    })?;
+    let quat = traj.quat.as_ref().ok_or_else(|| {
+        anyhow!(
+            "{}:1: a demonstration needs the columns qx,qy,qz,qw",
+            path.display()
+        )
+    })?;
+    Demonstration::from_xyzw(&traj.t, pos, quat).map_err(|e| located(path, &e))
+}
+
+/// Maps a sample-indexed [`DmpError`] to `FILE:LINE: column …` (the header is line 1).
+fn located(path: &Path, e: &DmpError) -> anyhow::Error {
+    let at = |index: usize| format!("{}:{}", path.display(), index + 2);
+    match e {
+        DmpError::NonIncreasingTime { index, .. } => anyhow!("{}: column `t`: {e}", at(*index)),
+        DmpError::NonUnitQuaternion { index, .. } => {
+            anyhow!("{}: columns `qx,qy,qz,qw`: {e}", at(*index))
+        }
+        DmpError::NonFinite { field, index, .. } => {
+            anyhow!("{}: column `{field}`: {e}", at(*index))
+        }
+        _ => anyhow!("{}: {e}", path.display()),
+    }
+}
+
+/// Reads a hand orientation trace (`t,qx,qy,qz,qw`): strictly increasing time, unit
+/// quaternions (validated by `dmps`), errors naming the file, line and column.
+fn read_hand_orientations(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<UnitQuaternion<f64>>)> {
+    let traj = crate::trajcsv::read_trajectory(path)?;
+    let quat = traj.quat.ok_or_else(|| {
+        anyhow!(
+            "{}:1: a hand trace needs the columns qx,qy,qz,qw",
+            path.display()
+        )
+    })?;
+    if let Some(k) = (1..traj.t.len()).find(|&k| traj.t[k] <= traj.t[k - 1]) {
+        let e = DmpError::NonIncreasingTime {
+            index: k,
+            previous: traj.t[k - 1],
+            value: traj.t[k],
+        };
+        return Err(located(path, &e));
+    }
+    let q = quat
+        .into_iter()
+        .enumerate()
+        .map(|(k, q)| dmps::quat::from_xyzw(q, "q", k).map_err(|e| located(path, &e)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok((traj.t, q))
+}
+
+fn learn(demo_path: &Path, basis: usize, fit: Fit, out: &Path) -> anyhow::Result<()> {
+    let demo = read_demonstration(demo_path)?;
+    let learn = LearnSettings {
+        n_basis: basis,
+        fit,
+        ..LearnSettings::default()
+    };
+    let model = CartesianDmp::learn(&demo, &learn, DmpSettings::default())
+        .map_err(|e| anyhow!("{}: {e}", demo_path.display()))?;
+    let json = serde_json::to_vec_pretty(&model)?;
+    crate::fsutil::write_atomic(out, &json)?;
+    println!(
+        "learned {} kernels ({:?}) from {} samples over {} s -> {}",
+        basis,
+        fit,
+        demo.len(),
+        demo.duration_s(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// Parses `--theta TAU,KS,KM`.
+fn parse_theta(s: &str) -> anyhow::Result<Theta> {
+    let v = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| anyhow!("--theta {s:?}: {x:?} is not a number"))
+        })
+        .collect::<anyhow::Result<Vec<f64>>>()?;
+    Theta::from_slice(&v).map_err(|_| {
+        anyhow!(
+            "--theta {s:?}: expected three values TAU,KS,KM, got {}",
+            v.len()
+        )
+    })
+}
+
+fn rollout(
+    model_path: &Path,
+    theta: Option<&str>,
+    hand: Option<&Path>,
+    rate: f64,
+    out: &Path,
+) -> anyhow::Result<()> {
+    if !(rate.is_finite() && rate > 0.0) {
+        bail!("--rate {rate}: must be a positive number of Hz");
+    }
+    let text = std::fs::read_to_string(model_path)
+        .with_context(|| format!("reading {}", model_path.display()))?;
+    let mut model: CartesianDmp = serde_json::from_str(&text)
+        .map_err(|e| anyhow!("{}:{}: {e}", model_path.display(), e.line()))?;
+    let theta = match theta {
+        Some(s) => parse_theta(s)?,
+        None => Theta {
+            tau_bar: 1.0 / model.demo_duration_s(),
+            k_s: 0.0,
+            k_m: 1.0,
+        },
+    };
+    model
+        .set_theta(theta)
+        .map_err(|e| anyhow!("--theta: {e}"))?;
+    let hand = match hand {
+        Some(p) => read_hand_orientations(p)?,
+        None => (vec![0.0], vec![UnitQuaternion::identity()]),
+    };
+    let (hand_t, hand_q) = (&hand.0, &hand.1);
+    let q0 = hand_q[0];
+    let dt = 1.0 / rate;
+    let n = model.steps_to_end(dt)?;
+    // zero-order hold: the latest hand sample at or before t (times from the trace's first row)
+    let run = model.rollout(&q0, dt, n, |t| {
+        let k = hand_t.partition_point(|&th| th - hand_t[0] <= t + 1e-12);
+        hand_q[k.saturating_sub(1)]
+    })?;
+    let traj = crate::trajcsv::Trajectory {
+        t: (0..=n).map(|k| k as f64 / rate).collect(),
+        pos: Some(
+            run.samples
+                .iter()
+                .map(|s| [s.position.x, s.position.y, s.position.z])
+                .collect(),
+        ),
+        quat: Some(
+            run.samples
+                .iter()
+                .map(|s| dmps::quat::to_xyzw(&s.orientation))
+                .collect(),
+        ),
+    };
+    crate::trajcsv::write_trajectory(out, &traj)?;
+    println!(
+        "rolled out {} rows ({} s at {} Hz, θ = [{}, {}, {}]{}) -> {}",
+        n + 1,
+        n as f64 / rate,
+        rate,
+        theta.tau_bar,
+        theta.k_s,
+        theta.k_m,
+        if run.saturated_steps > 0 {
+            format!(", {} saturated steps", run.saturated_steps)
+        } else {
+            String::new()
+        },
+        out.display()
+    );
+    Ok(())
 }

@@ -30,6 +30,9 @@ pub enum Fit {
     Ridge,
 }
 
+/// Exponent beyond which a kernel's activation is taken as 0.
+const PSI_CUTOFF: f64 = 40.0;
+
 /// Gaussian kernels over the phase.
 ///
 /// # Examples
@@ -98,10 +101,16 @@ impl GaussianBasis {
         &self.widths
     }
 
-    /// `ψ_i(s)`.
+    /// `ψ_i(s)`, or exactly 0 below `exp(−PSI_CUTOFF)` (≈ 4e-18, negligible against the
+    /// nearest kernel, which is ≥ overlap^{1/4} ≥ 0.5 between neighbours), skipping the `exp`.
     fn psi(&self, i: usize, s: f64) -> f64 {
         let d = s - self.centres[i];
-        (-self.widths[i] * d * d).exp()
+        let arg = self.widths[i] * d * d;
+        if arg > PSI_CUTOFF {
+            0.0
+        } else {
+            (-arg).exp()
+        }
     }
 
     /// The normalised, phase-weighted activations `Φ_i(s) = s ψ_i(s)/Σ_j ψ_j(s)` into `out`.
@@ -287,7 +296,7 @@ impl ForcingTerm {
         let mut sum = 0.0;
         for i in 0..self.basis.len() {
             let psi = self.basis.psi(i, s_eval);
-            if psi < 1e-300 {
+            if psi == 0.0 {
                 continue;
             }
             sum += psi;
@@ -320,23 +329,29 @@ fn ridge_fit(
         });
     }
     let n = basis.len();
-    let m = phases.len();
-    let mut phi = Mat::<f64>::zeros(m, n);
+    // normal equations ΦᵀΦ and ΦᵀF, accumulated over the few active kernels of each sample
+    let mut ata = Mat::<f64>::zeros(n, n);
+    let mut atb = Mat::<f64>::zeros(n, dims);
     let mut row = vec![0.0; n];
     for (k, &s) in phases.iter().enumerate() {
         basis.activations(s, &mut row);
-        for (i, v) in row.iter().enumerate() {
-            phi[(k, i)] = *v;
+        let lo = row.iter().position(|v| *v != 0.0).unwrap_or(n);
+        let hi = row.iter().rposition(|v| *v != 0.0).map_or(lo, |i| i + 1);
+        for i in lo..hi {
+            let ri = row[i];
+            for j in lo..hi {
+                ata[(i, j)] += ri * row[j];
+            }
+            for d in 0..dims {
+                atb[(i, d)] += ri * targets[k * dims + d];
+            }
         }
     }
-    let f = Mat::<f64>::from_fn(m, dims, |k, d| targets[k * dims + d]);
-    let mut ata = phi.transpose() * &phi;
     let trace: f64 = (0..n).map(|i| ata[(i, i)]).sum();
     let lambda = ridge * trace / n as f64 + 1e-14 * trace / n as f64;
     for i in 0..n {
         ata[(i, i)] += lambda;
     }
-    let atb = phi.transpose() * &f;
     let llt = ata
         .llt(faer::Side::Lower)
         .map_err(|_| DmpError::RidgeFailed { size: n })?;
