@@ -9,11 +9,16 @@ mod demo;
 mod dmp_cmd;
 #[allow(dead_code)] // used by the command modules as they land
 mod fsutil;
+mod hand;
 mod metrics;
+mod operator;
 mod pbo;
 mod plots;
 mod robot;
+mod runner;
 mod session;
+mod study;
+mod study_plots;
 #[allow(dead_code)] // used by the command modules as they land
 mod trajcsv;
 

@@ -1,10 +1,441 @@
-//! `copaint session` (issue: the end-to-end study). Not implemented yet.
+//! `copaint session`: the study runner for a real participant, against a robot (`--robot HOST`)
+//! or the simulator (`--sim`), with the hand from `udp:` or `csv:`.
+//!
+//! Before each run it prints θ; after it, it asks the operator on the terminal whether the run
+//! was better, as good or worse than the best so far, and whether it was feasible. The whole
+//! state (GLISp's, the runs so far) is written atomically to `DIR/session.json` after every
+//! answer, so `copaint session` on the same folder resumes where it stopped, whatever stopped
+//! it (end of input, Ctrl-C, `kill -9`, a power cut): at worst the run in progress is repeated.
+
+use crate::hand::{CsvHand, HandSpec, UdpHand};
+use crate::runner::{self, HandInput, RunOptions};
+use anyhow::{bail, Context};
+use dmps::{CartesianDmp, Theta};
+use glis::{Answer, Bounds, Glisp, Preference, Settings};
+use serde::{Deserialize, Serialize};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use ur_rtde::control::{ControlConfig, RobotControl};
+
+/// Format version of `session.json`.
+pub const SESSION_FORMAT_VERSION: u32 = 1;
 
 /// Arguments of `copaint session`.
 #[derive(Debug, clap::Args)]
-pub struct SessionArgs {}
+pub struct SessionArgs {
+    /// Session folder (`session.json` is written there after every answer).
+    #[arg(long)]
+    pub dir: PathBuf,
+    /// Participant identifier.
+    #[arg(long)]
+    pub participant: String,
+    /// Participant's body height (m).
+    #[arg(long)]
+    pub height: f64,
+    /// Robot controller address (RTDE 30004, script port 30003).
+    #[arg(long, conflicts_with = "sim", required_unless_present = "sim")]
+    pub robot: Option<String>,
+    /// Use an in-process simulator instead of a robot.
+    #[arg(long)]
+    pub sim: bool,
+    /// With --sim: advance the simulator in lockstep (faster than real time) instead of at 500 Hz.
+    #[arg(long, requires = "sim")]
+    pub lockstep: bool,
+    /// Hand source: csv:FILE or udp:HOST:PORT.
+    #[arg(long)]
+    pub hand: HandSpec,
+    /// DMP model (from `copaint dmp learn`); the embedded c-shaped demo when omitted.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Tested parameter sets (N).
+    #[arg(long, default_value_t = 15)]
+    pub budget: usize,
+    /// Initial samples (N̄).
+    #[arg(long, default_value_t = 6)]
+    pub initial: usize,
+    /// GLISp seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Seconds without hand data after which it is stale (udp).
+    #[arg(long, default_value_t = 0.2)]
+    pub hand_timeout: f64,
+}
 
-/// Runs `copaint session`.
-pub fn run(_args: SessionArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`copaint session` is not implemented yet")
+/// One run of the session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionRun {
+    /// θ = [τ̄, k_s, k_m].
+    pub theta: Vec<f64>,
+    /// Whether it was executed.
+    pub executed: bool,
+    /// Why it was not feasible.
+    pub infeasible: Option<String>,
+    /// Controller cycles missed.
+    pub missed_cycles: u64,
+    /// Hand datagrams dropped as malformed.
+    pub hand_malformed: u64,
+    /// Control cycles run on stale hand data.
+    pub hand_stale_cycles: u64,
+}
+
+/// `DIR/session.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionFile {
+    /// [`SESSION_FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Participant identifier.
+    pub participant: String,
+    /// Body height (m).
+    pub height_m: f64,
+    /// The optimiser's complete state.
+    pub glis: serde_json::Value,
+    /// Runs executed or checked, in order.
+    pub runs: Vec<SessionRun>,
+    /// Answers given so far, in order (`better`, `same`, `worse`).
+    pub answers: Vec<Preference>,
+}
+
+fn load(path: &Path) -> anyhow::Result<Option<SessionFile>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+    };
+    let file: SessionFile = serde_json::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}:{}: not a copaint session file ({e})",
+            path.display(),
+            e.line()
+        )
+    })?;
+    if file.format_version != SESSION_FORMAT_VERSION {
+        bail!(
+            "{}: session format version {} (this copaint reads {})",
+            path.display(),
+            file.format_version,
+            SESSION_FORMAT_VERSION
+        );
+    }
+    Ok(Some(file))
+}
+
+fn save(path: &Path, file: &SessionFile) -> anyhow::Result<()> {
+    let json = serde_json::to_vec_pretty(file)?;
+    crate::fsutil::write_atomic(path, &json)
+}
+
+fn load_model(path: Option<&Path>) -> anyhow::Result<CartesianDmp> {
+    match path {
+        None => crate::study::demo_model(),
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str(&text)
+                .map_err(|e| anyhow::anyhow!("{}:{}: {e}", p.display(), e.line()))
+        }
+    }
+}
+
+/// Reads one answer line; `None` at the end of input.
+fn prompt(
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+    question: &str,
+    choices: &[(&str, &str)],
+) -> anyhow::Result<Option<String>> {
+    loop {
+        write!(out, "{question} ")?;
+        out.flush()?;
+        let mut line = String::new();
+        if input.read_line(&mut line)? == 0 {
+            return Ok(None);
+        }
+        let l = line.trim().to_lowercase();
+        for (key, value) in choices {
+            if l == *key || l == *value || (!l.is_empty() && value.starts_with(&l)) {
+                return Ok(Some((*value).to_string()));
+            }
+        }
+        writeln!(
+            out,
+            "  please answer one of: {}",
+            choices.iter().map(|c| c.1).collect::<Vec<_>>().join(", ")
+        )?;
+    }
+}
+
+/// A connected robot (or simulator).
+struct Robot {
+    _sim: Option<ur_rtde::sim::SimHandle>,
+    ctrl: RobotControl,
+    start_q: ur_rtde::kinematics::Joints,
+}
+
+fn connect(args: &SessionArgs, model: &CartesianDmp) -> anyhow::Result<Robot> {
+    let limits = ur_rtde::kinematics::JointLimits::ur5e();
+    if args.sim {
+        let seed = ur_rtde::sim::SimConfig::default().initial_q;
+        let start_q = runner::start_joints(model, &seed, &limits)?;
+        let sim = ur_rtde::sim::Simulator::start(ur_rtde::sim::SimConfig {
+            lockstep: args.lockstep,
+            initial_q: start_q,
+            ..ur_rtde::sim::SimConfig::ephemeral()
+        })?;
+        let ctrl = RobotControl::connect(
+            &sim.rtde_addr().ip().to_string(),
+            sim.rtde_addr().port(),
+            ControlConfig {
+                script_port: sim.script_addr().port(),
+                ..ControlConfig::default()
+            },
+        )?;
+        Ok(Robot {
+            _sim: Some(sim),
+            ctrl,
+            start_q,
+        })
+    } else {
+        let host = args.robot.as_deref().context("--robot HOST or --sim")?;
+        let mut ctrl =
+            RobotControl::connect(host, 30004, ControlConfig::default()).with_context(|| {
+                format!("connecting to the robot at {host} (is it in remote control?)")
+            })?;
+        let here = runner::current_joints(&mut ctrl)?;
+        let start_q = runner::start_joints(model, &here, &limits)?;
+        Ok(Robot {
+            _sim: None,
+            ctrl,
+            start_q,
+        })
+    }
+}
+
+/// Runs `copaint session` reading answers from standard input.
+pub fn run(args: SessionArgs) -> anyhow::Result<()> {
+    let stdin = std::io::stdin();
+    let mut input = stdin.lock();
+    let mut out = std::io::stdout();
+    run_with(&args, &mut input, &mut out)
+}
+
+/// The session loop with explicit input and output (tests drive it with scripted answers).
+pub fn run_with(
+    args: &SessionArgs,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    if !(args.height.is_finite() && args.height > 0.3) {
+        bail!(
+            "--height {}: must be a body height in metres, above 0.3",
+            args.height
+        );
+    }
+    if matches!(args.hand, HandSpec::Virtual) {
+        bail!("--hand virtual is the demo's operator; a session needs csv:FILE or udp:HOST:PORT");
+    }
+    std::fs::create_dir_all(&args.dir)
+        .with_context(|| format!("creating {}", args.dir.display()))?;
+    let path = args.dir.join("session.json");
+    let model = load_model(args.model.as_deref())?;
+    let (mut file, mut opt) = match load(&path)? {
+        Some(f) => {
+            if f.participant != args.participant {
+                bail!(
+                    "{} belongs to participant {:?}, not {:?}",
+                    path.display(),
+                    f.participant,
+                    args.participant
+                );
+            }
+            let opt = Glisp::from_value(f.glis.clone())
+                .with_context(|| format!("{}: the optimiser state", path.display()))?;
+            writeln!(
+                out,
+                "resuming {} after {} answers",
+                path.display(),
+                f.answers.len()
+            )?;
+            (f, opt)
+        }
+        None => {
+            let bounds = Bounds::new(
+                crate::study::PAPER_LOWER.to_vec(),
+                crate::study::PAPER_UPPER.to_vec(),
+            )?;
+            let opt = Glisp::new(
+                bounds,
+                Settings {
+                    budget: args.budget,
+                    initial: Some(args.initial),
+                    seed: args.seed,
+                    ..Settings::default()
+                },
+            )?;
+            let f = SessionFile {
+                format_version: SESSION_FORMAT_VERSION,
+                participant: args.participant.clone(),
+                height_m: args.height,
+                glis: serde_json::to_value(opt.state())?,
+                runs: Vec::new(),
+                answers: Vec::new(),
+            };
+            save(&path, &f)?;
+            (f, opt)
+        }
+    };
+    if opt.is_done() {
+        writeln!(out, "the session is complete")?;
+        print_best(out, &opt)?;
+        return Ok(());
+    }
+    let mut robot = connect(args, &model)?;
+    let mut csv_hand = match &args.hand {
+        HandSpec::Csv(p) => Some(CsvHand::read(p)?),
+        _ => None,
+    };
+    let mut udp_hand = match &args.hand {
+        HandSpec::Udp(a) => Some(UdpHand::bind(
+            a,
+            Duration::from_secs_f64(args.hand_timeout),
+        )?),
+        _ => None,
+    };
+    let opts = RunOptions::default();
+    while !opt.is_done() {
+        let q = opt.ask()?;
+        let first = opt.answers().is_empty();
+        let mut thetas = Vec::new();
+        if first {
+            thetas.push(q.incumbent.clone());
+        }
+        thetas.push(q.candidate.clone());
+        let mut candidate_feasible = true;
+        for (i, th) in thetas.iter().enumerate() {
+            let label = if first && i == 0 { 1 } else { q.iteration };
+            writeln!(
+                out,
+                "run {label}/{}: θ = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}] ({:.1} s)",
+                args.budget,
+                th[0],
+                th[1],
+                th[2],
+                1.0 / th[0]
+            )?;
+            let theta = Theta::from_slice(th)?;
+            let mut run = SessionRun {
+                theta: th.clone(),
+                executed: false,
+                infeasible: None,
+                missed_cycles: 0,
+                hand_malformed: 0,
+                hand_stale_cycles: 0,
+            };
+            if let Some(v) = runner::preflight(&model, theta, &robot.start_q, &opts)? {
+                writeln!(out, "  infeasible on the UR5e, not executed: {v}")?;
+                run.infeasible = Some(v);
+            } else {
+                runner::move_to(&mut robot.ctrl, &robot.start_q, 0.5, &opts)?;
+                let (hand, q0) = match (&mut csv_hand, &mut udp_hand) {
+                    (Some(h), _) => {
+                        let q0 = h.first();
+                        (HandInput::Csv(h), q0)
+                    }
+                    (_, Some(h)) => {
+                        writeln!(out, "  waiting for the hand (align it with the piece)…")?;
+                        let q0 = h.wait_first(Duration::from_secs(30))?.quat;
+                        (HandInput::Udp(h), q0)
+                    }
+                    _ => bail!("no hand source"),
+                };
+                let rec = runner::execute(&model, theta, &mut robot.ctrl, hand, &q0, &opts)?;
+                run.executed = true;
+                run.missed_cycles = rec.missed_cycles;
+                if let Some(h) = rec.hand {
+                    run.hand_malformed = h.malformed;
+                    run.hand_stale_cycles = h.stale_cycles;
+                    if h.malformed > 0 || h.stale_cycles > 0 {
+                        writeln!(
+                            out,
+                            "  hand: {} malformed datagrams, {} cycles on stale data (last goal held)",
+                            h.malformed, h.stale_cycles
+                        )?;
+                    }
+                }
+                if rec.missed_cycles > 0 {
+                    writeln!(out, "  control loop: {} missed cycles", rec.missed_cycles)?;
+                }
+                if let Some(why) = &rec.infeasible {
+                    writeln!(out, "  stopped: {why}")?;
+                    run.infeasible = Some(why.clone());
+                }
+            }
+            if i + 1 == thetas.len() {
+                candidate_feasible = run.infeasible.is_none();
+            }
+            file.runs.push(run);
+        }
+        let answer = if !candidate_feasible {
+            writeln!(out, "  told GLISp: infeasible (worse)")?;
+            Answer::new(Preference::Worse).infeasible()
+        } else {
+            let Some(pref) = prompt(
+                input,
+                out,
+                "Was this run better, as good as, or worse than the best so far? [b/s/w]",
+                &[("b", "better"), ("s", "same"), ("w", "worse")],
+            )?
+            else {
+                writeln!(
+                    out,
+                    "\nend of input: stopped after {} answers; run the same command to resume",
+                    file.answers.len()
+                )?;
+                return Ok(());
+            };
+            let Some(feasible) = prompt(
+                input,
+                out,
+                "Was it feasible (could you paint)? [y/n]",
+                &[("y", "yes"), ("n", "no")],
+            )?
+            else {
+                writeln!(
+                    out,
+                    "\nend of input: stopped after {} answers; run the same command to resume",
+                    file.answers.len()
+                )?;
+                return Ok(());
+            };
+            let preference = match pref.as_str() {
+                "better" => Preference::Better,
+                "same" => Preference::Same,
+                _ => Preference::Worse,
+            };
+            let a = Answer::new(preference);
+            if feasible == "no" {
+                a.infeasible()
+            } else {
+                a
+            }
+        };
+        opt.tell(answer)?;
+        file.answers.push(answer.preference);
+        file.glis = serde_json::to_value(opt.state())?;
+        save(&path, &file)?;
+    }
+    writeln!(out, "the session is complete")?;
+    print_best(out, &opt)?;
+    Ok(())
+}
+
+fn print_best(out: &mut dyn Write, opt: &Glisp) -> anyhow::Result<()> {
+    if let Some(b) = opt.best() {
+        writeln!(
+            out,
+            "θ* = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}]",
+            b[0], b[1], b[2]
+        )?;
+    }
+    Ok(())
 }
