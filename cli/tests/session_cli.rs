@@ -1,0 +1,171 @@
+//! `copaint session` against the in-process simulator with a scripted operator on stdin:
+//! an uninterrupted session, and one killed (`kill -9`) after a random answer and resumed,
+//! end in the same state.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_copaint");
+/// Answers for a budget of 4 (3 comparisons): preference, then feasible?
+const ANSWERS: [&str; 3] = ["b\ny\n", "w\ny\n", "s\ny\n"];
+
+fn hand_trace(dir: &Path) -> PathBuf {
+    // A hand that turns slowly about the base z axis and back (0.3 rad), 60 s at 30 Hz.
+    let mut s = String::from("t,qx,qy,qz,qw\n");
+    let q0 = nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0);
+    for k in 0..=1800 {
+        let t = k as f64 / 30.0;
+        let a = 0.3 * (std::f64::consts::TAU * t / 20.0).sin();
+        let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, a) * q0;
+        s.push_str(&format!("{t},{},{},{},{}\n", q.i, q.j, q.k, q.w));
+    }
+    let p = dir.join("hand.csv");
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+fn session(dir: &Path, hand: &Path) -> Child {
+    Command::new(BIN)
+        .args(["session", "--dir"])
+        .arg(dir)
+        .args([
+            "--participant",
+            "P1",
+            "--height",
+            "1.80",
+            "--sim",
+            "--lockstep",
+        ])
+        .arg("--hand")
+        .arg(format!("csv:{}", hand.display()))
+        .args(["--budget", "4", "--initial", "3", "--seed", "3"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn answers_saved(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("session.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["answers"].as_array().map(Vec::len))
+        .unwrap_or(0)
+}
+
+fn finish(mut child: Child, answers: &[&str]) -> String {
+    {
+        let mut stdin = child.stdin.take().unwrap();
+        for a in answers {
+            stdin.write_all(a.as_bytes()).unwrap();
+        }
+    }
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "session failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+fn state(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("session.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn killed_at_a_random_answer_and_resumed_ends_like_an_uninterrupted_session() {
+    let tmp = tempfile::tempdir().unwrap();
+    let hand = hand_trace(tmp.path());
+
+    let whole = tmp.path().join("whole");
+    let out = finish(session(&whole, &hand), &ANSWERS);
+    assert!(out.contains("the session is complete"), "{out}");
+    assert!(out.contains("θ* = "), "{out}");
+    let reference = state(&whole);
+    assert_eq!(reference["answers"].as_array().unwrap().len(), 3);
+    assert_eq!(reference["runs"].as_array().unwrap().len(), 4);
+
+    // Kill after k answers, k drawn from the clock (1 or 2), then resume with the rest.
+    let k =
+        1 + (Instant::now().elapsed().subsec_nanos() as usize ^ std::process::id() as usize) % 2;
+    let cut = tmp.path().join("cut");
+    let mut child = session(&cut, &hand);
+    {
+        let stdin = child.stdin.as_mut().unwrap();
+        for a in &ANSWERS[..k] {
+            stdin.write_all(a.as_bytes()).unwrap();
+        }
+        stdin.flush().unwrap();
+    }
+    let deadline = Instant::now() + Duration::from_secs(300);
+    while answers_saved(&cut) < k {
+        assert!(
+            Instant::now() < deadline,
+            "the session never saved {k} answers"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL: no chance to clean up
+    let _ = child.wait();
+    assert_eq!(answers_saved(&cut), k, "state after the kill");
+
+    let out = finish(session(&cut, &hand), &ANSWERS[k..]);
+    assert!(out.contains(&format!("resuming")), "{out}");
+    assert!(out.contains("the session is complete"), "{out}");
+    assert_eq!(state(&cut), reference, "resumed after {k} answers");
+
+    // A complete session only reports its result.
+    let out = finish(session(&cut, &hand), &[]);
+    assert!(out.contains("the session is complete"), "{out}");
+    assert_eq!(state(&cut), reference);
+}
+
+#[test]
+fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let hand = hand_trace(tmp.path());
+    let dir = tmp.path().join("s");
+    let out = finish(session(&dir, &hand), &[]);
+    assert!(
+        out.contains("end of input: stopped after 0 answers"),
+        "{out}"
+    );
+    assert_eq!(answers_saved(&dir), 0);
+
+    // Another participant's folder.
+    let out = Command::new(BIN)
+        .args(["session", "--dir"])
+        .arg(&dir)
+        .args(["--participant", "P2", "--height", "1.7", "--sim", "--hand"])
+        .arg(format!("csv:{}", hand.display()))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("belongs to participant \"P1\""), "{err}");
+
+    // A truncated state file is an error that names it, and is left as it was.
+    let path = dir.join("session.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let out = Command::new(BIN)
+        .args(["session", "--dir"])
+        .arg(&dir)
+        .args(["--participant", "P1", "--height", "1.8", "--sim", "--hand"])
+        .arg(format!("csv:{}", hand.display()))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("session.json") && err.contains("not a copaint session file"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+}
