@@ -43,7 +43,8 @@ const PSI_CUTOFF: f64 = 40.0;
 /// assert_eq!(b.centres()[0], 1.0);
 /// assert!((b.centres()[9] - (-5.0f64).exp()).abs() < 1e-15);
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Serialisable for inspection; not deserialisable (no unchecked way in).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GaussianBasis {
     centres: Vec<f64>,
     widths: Vec<f64>,
@@ -141,7 +142,8 @@ impl GaussianBasis {
 /// f.eval(0.5, &mut out);
 /// assert!((out[0] - 1.5).abs() < 1e-9);
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Serialisable for inspection; not deserialisable (no unchecked way in).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ForcingTerm {
     basis: GaussianBasis,
     dims: usize,

@@ -6,7 +6,7 @@
 use crate::demo::{check_times, same_len};
 use crate::settings::SAMPLES_PER_SPAN;
 use crate::{CanonicalSystem, DmpError, DmpSettings, ForcingTerm, GaussianBasis, LearnSettings};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 /// A learned position DMP of dimension `d ≥ 1`.
 ///
@@ -26,7 +26,8 @@ use serde::{Deserialize, Serialize};
 /// }
 /// assert_eq!(dmp.goal(), &y[200][..]);
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Serialisable for inspection; not deserialisable (no unchecked way in).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PositionDmp {
     alpha_z: f64,
     beta_z: f64,
