@@ -43,8 +43,19 @@ pub enum DmpCommand {
         #[arg(short = 'o', long = "out", value_name = "TRAJ.csv")]
         out: PathBuf,
     },
-    /// Check the UR5e feasibility of a θ on a model.
-    Check {},
+    /// Check the UR5e feasibility of a θ on a model: IK along the rollout at 500 Hz, joint
+    /// positions, speeds and accelerations; the first violation is printed.
+    Check {
+        /// DMP model (JSON from `dmp learn`).
+        #[arg(long)]
+        model: PathBuf,
+        /// θ = τ̄,k_s,k_m.
+        #[arg(long)]
+        theta: String,
+        /// Hand orientation trace driving the rollout (CSV `t,qx,qy,qz,qw`); still hand without.
+        #[arg(long)]
+        hand: Option<PathBuf>,
+    },
 }
 
 /// The `--fit` choices.
@@ -81,7 +92,9 @@ pub fn run(cmd: DmpCommand) -> anyhow::Result<()> {
             rate,
             out,
         } => rollout(&model, theta.as_deref(), hand.as_deref(), rate, &out),
-        DmpCommand::Check {} => bail!("`copaint dmp check` is not implemented yet"),
+        DmpCommand::Check { model, theta, hand } => {
+            crate::robot_run::check(&model, &theta, hand.as_deref())
+        }
     }
 }
 

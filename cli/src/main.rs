@@ -7,7 +7,6 @@
 
 mod demo;
 mod dmp_cmd;
-#[allow(dead_code)] // used by the command modules as they land
 mod fsutil;
 mod hand;
 mod metrics;
@@ -15,11 +14,11 @@ mod operator;
 mod pbo;
 mod plots;
 mod robot;
+mod robot_run;
 mod runner;
 mod session;
 mod study;
 mod study_plots;
-#[allow(dead_code)] // used by the command modules as they land
 mod trajcsv;
 
 use clap::{Parser, Subcommand};

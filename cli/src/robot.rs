@@ -1,5 +1,5 @@
-//! `copaint sim` (the UR5e controller simulator of `ur-rtde`) and `copaint robot status`.
-//! `copaint robot run` belongs to the session work and is not implemented here yet.
+//! `copaint sim` (the UR5e controller simulator of `ur-rtde`) and `copaint robot status`;
+//! `copaint robot run` is in [`crate::robot_run`].
 
 use std::net::IpAddr;
 use std::time::Duration;
@@ -54,7 +54,7 @@ pub enum RobotCommand {
         json: bool,
     },
     /// One execution of a model with θ and a hand source.
-    Run {},
+    Run(crate::robot_run::RunArgs),
 }
 
 /// Runs `copaint sim`.
@@ -184,6 +184,6 @@ pub fn run(cmd: RobotCommand) -> anyhow::Result<()> {
             timeout,
             json,
         } => status(&host, rtde_port, dashboard_port, timeout, json),
-        RobotCommand::Run {} => anyhow::bail!("`copaint robot run` is not implemented yet"),
+        RobotCommand::Run(args) => crate::robot_run::run(args),
     }
 }

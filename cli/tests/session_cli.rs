@@ -115,7 +115,7 @@ fn killed_at_a_random_answer_and_resumed_ends_like_an_uninterrupted_session() {
     assert_eq!(answers_saved(&cut), k, "state after the kill");
 
     let out = finish(session(&cut, &hand), &ANSWERS[k..]);
-    assert!(out.contains(&format!("resuming")), "{out}");
+    assert!(out.contains("resuming"), "{out}");
     assert!(out.contains("the session is complete"), "{out}");
     assert_eq!(state(&cut), reference, "resumed after {k} answers");
 

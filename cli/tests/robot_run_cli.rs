@@ -1,0 +1,191 @@
+//! `copaint robot run` against the in-process simulator with the hand over UDP, and
+//! `copaint dmp check`, on the shared demonstration placed in the UR5e's workspace.
+
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_copaint");
+
+fn shared_demo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/c_shape_demo.csv")
+}
+
+/// The shared demo translated by `off` (the demo's placement) into `dir/name`.
+fn placed_demo(dir: &Path, name: &str, off: [f64; 3]) -> PathBuf {
+    let text = std::fs::read_to_string(shared_demo()).unwrap();
+    let mut out = String::new();
+    for (i, line) in text.lines().enumerate() {
+        if i == 0 {
+            out.push_str(line);
+        } else {
+            let mut v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            for k in 0..3 {
+                v[k + 1] += off[k];
+            }
+            let s: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+            out.push_str(&s.join(","));
+        }
+        out.push('\n');
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+fn learn(dir: &Path, demo: &Path, name: &str) -> PathBuf {
+    let model = dir.join(name);
+    let out = Command::new(BIN)
+        .args(["dmp", "learn", "--demo"])
+        .arg(demo)
+        .arg("-o")
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    model
+}
+
+#[test]
+fn dmp_check_reports_feasibility_and_the_first_violation() {
+    let tmp = tempfile::tempdir().unwrap();
+    let placed = learn(
+        tmp.path(),
+        &placed_demo(tmp.path(), "placed.csv", [-0.7, 0.3, -0.2]),
+        "placed.json",
+    );
+    let out = Command::new(BIN)
+        .args(["dmp", "check", "--model"])
+        .arg(&placed)
+        .args(["--theta", "0.05,0.5,1.2"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("feasible: 10001 samples over 20.0 s"),
+        "{stdout}"
+    );
+
+    // The shared demo as taught starts beyond the UR5e's reach.
+    let raw = learn(tmp.path(), &shared_demo(), "raw.json");
+    let out = Command::new(BIN)
+        .args(["dmp", "check", "--model"])
+        .arg(&raw)
+        .args(["--theta", "0.05,0.5,1.2"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not reachable") || err.contains("Unreachable"),
+        "{err}"
+    );
+
+    // k_s beyond the stability bound is refused with the bound stated.
+    let out = Command::new(BIN)
+        .args(["dmp", "check", "--model"])
+        .arg(&placed)
+        .args(["--theta", "0.05,1.2,1.2"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--theta") && err.contains("k_s"), "{err}");
+}
+
+#[test]
+fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = learn(
+        tmp.path(),
+        &placed_demo(tmp.path(), "placed.csv", [-0.7, 0.3, -0.2]),
+        "m.json",
+    );
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let sender = std::thread::spawn(move || {
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let dest = ("127.0.0.1", port);
+        // The hand aligned with the piece's start orientation, turning slowly about z.
+        let q0 =
+            nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0);
+        for k in 0..400 {
+            let t = k as f64 * 0.005;
+            let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.02 * t) * q0;
+            let msg = format!(
+                r#"{{"t":{t},"q":[{},{},{},{}],"p":[0.1,0.9,0.4]}}"#,
+                q.i, q.j, q.k, q.w
+            );
+            let _ = tx.send_to(msg.as_bytes(), dest);
+            if k % 100 == 50 {
+                let _ = tx.send_to(b"{\"t\":1,\"q\":[0,0,0,7]}", dest);
+                let _ = tx.send_to(b"not json at all", dest);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // Then the camera goes silent: the rest of the run holds the last goal.
+    });
+    let out = Command::new(BIN)
+        .args(["robot", "run", "--sim", "--lockstep", "--model"])
+        .arg(&model)
+        .args(["--theta", "0.02,0.5,1.3", "--hand"])
+        .arg(format!("udp:127.0.0.1:{port}"))
+        .arg("-o")
+        .arg(tmp.path().join("traj.csv"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    sender.join().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(rec["completed"], true, "{rec}");
+    assert_eq!(rec["cycles"], 25000, "50 s at 500 Hz");
+    let hand = &rec["hand"];
+    assert!(hand["received"].as_u64().unwrap() > 0, "{hand}");
+    assert!(hand["malformed"].as_u64().unwrap() >= 2, "{hand}");
+    assert!(hand["stale_cycles"].as_u64().unwrap() > 0, "{hand}");
+    assert!(hand["stale_events"].as_u64().unwrap() >= 1, "{hand}");
+    // The trajectory file: the robot followed the c-shape (x spans ≈ 0.5 m).
+    let traj = std::fs::read_to_string(tmp.path().join("traj.csv")).unwrap();
+    let xs: Vec<f64> = traj
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let span =
+        xs.iter().cloned().fold(f64::MIN, f64::max) - xs.iter().cloned().fold(f64::MAX, f64::min);
+    assert!((span - 0.51).abs() < 0.05, "x span {span}");
+}
+
+#[test]
+fn robot_run_refuses_an_infeasible_theta_before_moving() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = learn(tmp.path(), &shared_demo(), "raw.json");
+    let out = Command::new(BIN)
+        .args(["robot", "run", "--sim", "--lockstep", "--model"])
+        .arg(&raw)
+        .args(["--theta", "0.05,0.5,1.2", "--hand", "virtual"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not reachable"), "{err}");
+}
