@@ -478,7 +478,7 @@ mod tests {
         let s = op.shoulder();
         assert!((s.y - 1.3).abs() < 1e-9, "{s}");
         assert!((s.x - (0.712 - 0.25)).abs() < 1e-9);
-        assert!((s.z - (1.8 - 0.3 - 0.8)).abs() < 1e-9);
+        assert!((s.z - (1.8 - 0.3 - Scene::default().base_height_m)).abs() < 1e-9);
     }
 
     #[test]

@@ -6,11 +6,10 @@ use crate::hand::{CsvHand, HandSpec, UdpHand};
 use crate::operator::{CostWeights, Participant, Scene, VirtualOperator};
 use crate::runner::{self, HandInput, RunOptions};
 use anyhow::{bail, Context};
-use dmps::{CartesianDmp, Theta};
+use dmps::Theta;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use ur_rtde::control::{ControlConfig, RobotControl};
 use ur_rtde::kinematics::JointLimits;
 
 /// Arguments of `copaint robot run`.
@@ -64,82 +63,37 @@ pub fn parse_theta(s: &str) -> anyhow::Result<Theta> {
     Theta::from_slice(&v).map_err(|e| anyhow::anyhow!("θ {s:?}: {e}"))
 }
 
-fn load_model(path: &Path) -> anyhow::Result<CartesianDmp> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), e.line()))
-}
-
 /// Runs `copaint robot run`.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    let model = load_model(&args.model)?;
+    let model = runner::load_model(&args.model)?;
     let mut m = model.clone();
     m.set_theta(args.theta)
         .map_err(|e| anyhow::anyhow!("--theta: {e}"))?;
-    let limits = JointLimits::ur5e();
-    let (_sim, mut ctrl) = if args.sim {
-        let seed = ur_rtde::sim::SimConfig::default().initial_q;
-        let start = runner::start_joints(&model, &seed, &limits)?;
-        let sim = ur_rtde::sim::Simulator::start(ur_rtde::sim::SimConfig {
-            lockstep: args.lockstep,
-            initial_q: start,
-            ..ur_rtde::sim::SimConfig::ephemeral()
-        })?;
-        let ctrl = RobotControl::connect(
-            &sim.rtde_addr().ip().to_string(),
-            sim.rtde_addr().port(),
-            ControlConfig {
-                script_port: sim.script_addr().port(),
-                ..ControlConfig::default()
-            },
-        )?;
-        (Some(sim), ctrl)
+    let mut robot = if args.sim {
+        runner::connect_sim(&model, args.lockstep)?
     } else {
         let host = args.host.as_deref().context("--host HOST or --sim")?;
-        let ctrl = RobotControl::connect(
-            host,
-            args.rtde_port,
-            ControlConfig {
-                script_port: args.script_port,
-                ..ControlConfig::default()
-            },
-        )
-        .with_context(|| format!("connecting to {host} (is the robot in remote control?)"))?;
-        (None, ctrl)
+        runner::connect_robot(host, args.rtde_port, args.script_port, &model)?
     };
+    let ctrl = &mut robot.ctrl;
+    let start_q = robot.start_q;
     let opts = RunOptions::default();
-    let here = runner::current_joints(&mut ctrl)?;
-    let start_q = runner::start_joints(&model, &here, &limits)?;
     if let Some(v) = runner::preflight(&model, args.theta, &start_q, &opts)? {
         bail!("θ is infeasible on the UR5e (nothing was executed): {v}");
     }
     eprintln!("moving to the start pose…");
-    runner::move_to(&mut ctrl, &start_q, 0.5, &opts)?;
+    runner::move_to(ctrl, &start_q, 0.5, &opts)?;
     let record = match &args.hand {
         HandSpec::Csv(p) => {
             let mut h = CsvHand::read(p)?;
             let q0 = h.first();
-            runner::execute(
-                &model,
-                args.theta,
-                &mut ctrl,
-                HandInput::Csv(&mut h),
-                &q0,
-                &opts,
-            )?
+            runner::execute(&model, args.theta, ctrl, HandInput::Csv(&mut h), &q0, &opts)?
         }
         HandSpec::Udp(addr) => {
             let mut h = UdpHand::bind(addr, Duration::from_secs_f64(args.hand_timeout))?;
             eprintln!("waiting for the hand on udp:{addr} (align it with the piece)…");
             let q0 = h.wait_first(Duration::from_secs(30))?.quat;
-            runner::execute(
-                &model,
-                args.theta,
-                &mut ctrl,
-                HandInput::Udp(&mut h),
-                &q0,
-                &opts,
-            )?
+            runner::execute(&model, args.theta, ctrl, HandInput::Udp(&mut h), &q0, &opts)?
         }
         HandSpec::Virtual => {
             let (p0, _) = model.start_goal_position();
@@ -157,7 +111,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             runner::execute(
                 &model,
                 args.theta,
-                &mut ctrl,
+                ctrl,
                 HandInput::Virtual(&mut op),
                 &q0h,
                 &opts,
@@ -205,7 +159,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 /// `copaint dmp check`: the UR5e feasibility of θ on a model (nominal rollout, or the rollout
 /// driven by a hand trace), first violation printed. Returns an error when infeasible.
 pub fn check(model_path: &Path, theta: &str, hand: Option<&Path>) -> anyhow::Result<()> {
-    let model = load_model(model_path)?;
+    let model = runner::load_model(model_path)?;
     let theta = parse_theta(theta)?;
     let mut m = model.clone();
     m.set_theta(theta)

@@ -15,7 +15,7 @@ use anyhow::{bail, Context};
 use dmps::{CartesianDmp, Theta};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::time::Instant;
-use ur_rtde::control::{RobotControl, ServoParams};
+use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
 use ur_rtde::kinematics::{self, JointLimits, Joints};
 
 /// Where the hand comes from during a run.
@@ -354,4 +354,73 @@ pub fn execute(
         bail!("the run did not execute a single cycle");
     }
     Ok(record)
+}
+
+/// A robot (or an in-process simulator) under our control program, with the joints of the
+/// model's start pose.
+pub struct Robot {
+    /// The in-process simulator, when there is one (kept alive here: dropping it stops it).
+    pub _sim: Option<ur_rtde::sim::SimHandle>,
+    /// Our control program's connection.
+    pub ctrl: RobotControl,
+    /// Joints of the model's start pose (IK nearest to where the robot is).
+    pub start_q: Joints,
+}
+
+/// Starts an in-process simulator on free loopback ports, already at the model's start pose,
+/// and connects to it (`lockstep`: one 2 ms cycle per command, faster than real time).
+pub fn connect_sim(model: &CartesianDmp, lockstep: bool) -> anyhow::Result<Robot> {
+    let limits = JointLimits::ur5e();
+    let seed = ur_rtde::sim::SimConfig::default().initial_q;
+    let start_q = start_joints(model, &seed, &limits)?;
+    let sim = ur_rtde::sim::Simulator::start(ur_rtde::sim::SimConfig {
+        lockstep,
+        initial_q: start_q,
+        ..ur_rtde::sim::SimConfig::ephemeral()
+    })?;
+    let ctrl = RobotControl::connect(
+        &sim.rtde_addr().ip().to_string(),
+        sim.rtde_addr().port(),
+        ControlConfig {
+            script_port: sim.script_addr().port(),
+            ..ControlConfig::default()
+        },
+    )?;
+    Ok(Robot {
+        _sim: Some(sim),
+        ctrl,
+        start_q,
+    })
+}
+
+/// Connects to a robot controller (RTDE `rtde_port`, our program uploaded to `script_port`).
+pub fn connect_robot(
+    host: &str,
+    rtde_port: u16,
+    script_port: u16,
+    model: &CartesianDmp,
+) -> anyhow::Result<Robot> {
+    let mut ctrl = RobotControl::connect(
+        host,
+        rtde_port,
+        ControlConfig {
+            script_port,
+            ..ControlConfig::default()
+        },
+    )
+    .with_context(|| format!("connecting to the robot at {host} (is it in remote control?)"))?;
+    let here = current_joints(&mut ctrl)?;
+    let start_q = start_joints(model, &here, &JointLimits::ur5e())?;
+    Ok(Robot {
+        _sim: None,
+        ctrl,
+        start_q,
+    })
+}
+
+/// Reads a model written by `copaint dmp learn`; errors name the file and line.
+pub fn load_model(path: &std::path::Path) -> anyhow::Result<CartesianDmp> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), e.line()))
 }

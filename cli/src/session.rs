@@ -16,7 +16,6 @@ use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use ur_rtde::control::{ControlConfig, RobotControl};
 
 /// Format version of `session.json`.
 pub const SESSION_FORMAT_VERSION: u32 = 1;
@@ -128,12 +127,7 @@ fn save(path: &Path, file: &SessionFile) -> anyhow::Result<()> {
 fn load_model(path: Option<&Path>) -> anyhow::Result<CartesianDmp> {
     match path {
         None => crate::study::demo_model(),
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str(&text)
-                .map_err(|e| anyhow::anyhow!("{}:{}: {e}", p.display(), e.line()))
-        }
+        Some(p) => runner::load_model(p),
     }
 }
 
@@ -165,49 +159,12 @@ fn prompt(
     }
 }
 
-/// A connected robot (or simulator).
-struct Robot {
-    _sim: Option<ur_rtde::sim::SimHandle>,
-    ctrl: RobotControl,
-    start_q: ur_rtde::kinematics::Joints,
-}
-
-fn connect(args: &SessionArgs, model: &CartesianDmp) -> anyhow::Result<Robot> {
-    let limits = ur_rtde::kinematics::JointLimits::ur5e();
+fn connect(args: &SessionArgs, model: &CartesianDmp) -> anyhow::Result<runner::Robot> {
     if args.sim {
-        let seed = ur_rtde::sim::SimConfig::default().initial_q;
-        let start_q = runner::start_joints(model, &seed, &limits)?;
-        let sim = ur_rtde::sim::Simulator::start(ur_rtde::sim::SimConfig {
-            lockstep: args.lockstep,
-            initial_q: start_q,
-            ..ur_rtde::sim::SimConfig::ephemeral()
-        })?;
-        let ctrl = RobotControl::connect(
-            &sim.rtde_addr().ip().to_string(),
-            sim.rtde_addr().port(),
-            ControlConfig {
-                script_port: sim.script_addr().port(),
-                ..ControlConfig::default()
-            },
-        )?;
-        Ok(Robot {
-            _sim: Some(sim),
-            ctrl,
-            start_q,
-        })
+        runner::connect_sim(model, args.lockstep)
     } else {
         let host = args.robot.as_deref().context("--robot HOST or --sim")?;
-        let mut ctrl =
-            RobotControl::connect(host, 30004, ControlConfig::default()).with_context(|| {
-                format!("connecting to the robot at {host} (is it in remote control?)")
-            })?;
-        let here = runner::current_joints(&mut ctrl)?;
-        let start_q = runner::start_joints(model, &here, &limits)?;
-        Ok(Robot {
-            _sim: None,
-            ctrl,
-            start_q,
-        })
+        runner::connect_robot(host, 30004, 30003, model)
     }
 }
 

@@ -16,9 +16,6 @@ use glis::{Answer, Bounds, Glisp, Preference, Settings};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
-use ur_rtde::control::{ControlConfig, RobotControl};
-use ur_rtde::kinematics::Joints;
-use ur_rtde::sim::{SimConfig, SimHandle, Simulator};
 
 /// The taught c-shaped demonstration shipped with the CLI (8 s at 500 Hz).
 pub const DEMO_CSV: &str = include_str!("../data/c_shape_demo.csv");
@@ -193,42 +190,6 @@ pub fn demo_model() -> anyhow::Result<CartesianDmp> {
     )?)
 }
 
-/// The simulator and a control connection to it, with the robot at the model's start pose.
-pub struct SimRobot {
-    /// The simulator (kept alive here: dropping it stops it).
-    pub _sim: SimHandle,
-    /// Our control program's connection.
-    pub ctrl: RobotControl,
-    /// Joints of the start pose.
-    pub start_q: Joints,
-}
-
-/// Starts an in-process lockstep simulator on free loopback ports at the model's start pose.
-pub fn start_sim(model: &CartesianDmp) -> anyhow::Result<SimRobot> {
-    let seed = SimConfig::default().initial_q;
-    let limits = ur_rtde::kinematics::JointLimits::ur5e();
-    let start_q = runner::start_joints(model, &seed, &limits)?;
-    let sim = Simulator::start(SimConfig {
-        lockstep: true,
-        initial_q: start_q,
-        ..SimConfig::ephemeral()
-    })?;
-    let host = sim.rtde_addr().ip().to_string();
-    let ctrl = RobotControl::connect(
-        &host,
-        sim.rtde_addr().port(),
-        ControlConfig {
-            script_port: sim.script_addr().port(),
-            ..ControlConfig::default()
-        },
-    )?;
-    Ok(SimRobot {
-        _sim: sim,
-        ctrl,
-        start_q,
-    })
-}
-
 /// What a progress display is told.
 pub trait Progress {
     /// A participant starts (`runs` executions planned).
@@ -257,7 +218,7 @@ struct Executed {
 }
 
 fn run_virtual(
-    robot: &mut SimRobot,
+    robot: &mut runner::Robot,
     model: &CartesianDmp,
     theta: Theta,
     p: &Participant,
@@ -301,7 +262,7 @@ fn to_metrics(op: &VirtualOperator) -> Vec<ergo_metrics::HandSample> {
 pub fn run_study(cfg: &StudyConfig, progress: &mut dyn Progress) -> anyhow::Result<StudyReport> {
     let wall = std::time::Instant::now();
     let model = demo_model()?;
-    let mut robot = start_sim(&model)?;
+    let mut robot = runner::connect_sim(&model, true)?;
     let bounds = Bounds::new(PAPER_LOWER.to_vec(), PAPER_UPPER.to_vec())?;
     let mut participants = Vec::new();
     let mut runs_executed = 0;
@@ -335,7 +296,7 @@ pub fn run_study(cfg: &StudyConfig, progress: &mut dyn Progress) -> anyhow::Resu
         let mut costs: Vec<Option<(f64, f64)>> = Vec::new();
         let mut iterations: Vec<IterationReport> = Vec::new();
         let evaluate = |theta_v: &[f64],
-                        robot: &mut SimRobot,
+                        robot: &mut runner::Robot,
                         progress: &mut dyn Progress|
          -> anyhow::Result<(IterationReport, Option<(f64, f64)>)> {
             let theta = Theta::from_slice(theta_v)?;
