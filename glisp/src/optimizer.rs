@@ -365,6 +365,7 @@ impl Glisp {
             sigma: s.sigma_value(),
             best_pair_weight: s.best_pair_weight,
             max_iter: s.qp_max_iter,
+            retry_max_iter: s.qp_max_iter.saturating_mul(10),
             epsilon,
         }
     }

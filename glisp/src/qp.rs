@@ -50,6 +50,8 @@ pub(crate) struct QpParams {
     pub sigma: f64,
     pub best_pair_weight: f64,
     pub max_iter: u32,
+    /// Iterations of the one cold retry after a failed solve (0: no retry).
+    pub retry_max_iter: u32,
     /// Only reported in errors.
     pub epsilon: f64,
 }
@@ -216,62 +218,75 @@ impl<'a> Refitter<'a> {
             answers,
             source,
         };
-        let solver = match &mut self.solver {
-            Some(s) => {
-                let update = s.update_A(&nz).and_then(|()| s.update_b(&b));
-                if update.is_err() {
-                    // Not expected (presolve is off); fall back to a fresh setup.
+        let fresh = |max_iter: u32, lambda: f64, nz: Vec<f64>| {
+            let a = CscMatrix::new(pr.rows, n + m, pr.colptr.clone(), pr.rowval.clone(), nz);
+            let settings = DefaultSettings {
+                verbose: false,
+                max_iter,
+                // Required for data updates; small dense problems gain nothing from it.
+                presolve_enable: false,
+                ..DefaultSettings::default()
+            };
+            let cones = [NonnegativeConeT(pr.rows)];
+            DefaultSolver::new(&pr.p_matrix(lambda), &pr.q, &a, &b, &cones, settings)
+                .map_err(setup_err)
+        };
+        let reused = match &mut self.solver {
+            Some(s) => s.update_A(&nz).and_then(|()| s.update_b(&b)).is_ok(),
+            None => false,
+        };
+        if !reused {
+            // First solve, or an update that was refused (not expected: presolve is off).
+            self.solver = Some(fresh(self.params.max_iter, self.params.lambda, nz.clone())?);
+        }
+        let accept = |s: &DefaultSolver<f64>| {
+            matches!(
+                s.solution.status,
+                SolverStatus::Solved | SolverStatus::AlmostSolved
+            ) && s.solution.x.iter().all(|v| v.is_finite())
+        };
+        let mut status = SolverStatus::Unsolved;
+        let mut solved = false;
+        if let Some(s) = self.solver.as_mut() {
+            s.solve();
+            status = s.solution.status;
+            solved = accept(s);
+        }
+        if !solved && self.params.retry_max_iter > 0 {
+            // Retry from a cold start with more iterations: a warm solver whose data were
+            // overwritten, or an ill-conditioned Φ (small ε), can stall the interior point
+            // method where a cold start converges. Last, with a stronger ridge λ = 1e-3 on β
+            // (better conditioned; the preferences still hold up to their slacks).
+            for lambda in [self.params.lambda, self.params.lambda.max(1e-3)] {
+                let mut s = fresh(self.params.retry_max_iter, lambda, nz.clone())?;
+                s.solve();
+                status = s.solution.status;
+                solved = accept(&s);
+                // The warm solver must keep the problem's own λ for later updates.
+                if lambda == self.params.lambda {
+                    self.solver = Some(s);
+                } else if solved {
+                    let beta_x = s.solution.x.clone();
                     self.solver = None;
+                    return Ok(solution_from(&beta_x, n, leave_out));
                 }
-                self.solver.as_mut()
+                if solved {
+                    break;
+                }
             }
-            None => None,
-        };
-        let solver = match solver {
-            Some(s) => s,
-            None => {
-                let a = CscMatrix::new(pr.rows, n + m, pr.colptr.clone(), pr.rowval.clone(), nz);
-                let settings = DefaultSettings {
-                    verbose: false,
-                    max_iter: self.params.max_iter,
-                    // Required for data updates; small dense problems gain nothing from it.
-                    presolve_enable: false,
-                    ..DefaultSettings::default()
-                };
-                let cones = [NonnegativeConeT(pr.rows)];
-                let s = DefaultSolver::new(
-                    &pr.p_matrix(self.params.lambda),
-                    &pr.q,
-                    &a,
-                    &b,
-                    &cones,
-                    settings,
-                )
-                .map_err(setup_err)?;
-                self.solver.insert(s)
+        }
+        let x = match (&self.solver, solved) {
+            (Some(s), true) => &s.solution.x,
+            _ => {
+                return Err(GlispError::QpSolver {
+                    status,
+                    samples: n - usize::from(leave_out.is_some()),
+                    answers,
+                    epsilon,
+                })
             }
         };
-        solver.solve();
-        let status = solver.solution.status;
-        let x = &solver.solution.x;
-        let ok = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
-            && x.iter().all(|v| v.is_finite());
-        if !ok {
-            return Err(GlispError::QpSolver {
-                status,
-                samples: n - usize::from(leave_out.is_some()),
-                answers,
-                epsilon,
-            });
-        }
-        let mut beta = x[..n].to_vec();
-        if let Some(k) = leave_out {
-            beta[k] = 0.0;
-        }
-        Ok(QpSolution {
-            beta,
-            slack: x[n..].iter().map(|s| s.max(0.0)).collect(),
-        })
+        Ok(solution_from(x, n, leave_out))
     }
 }
 
@@ -288,6 +303,18 @@ pub(crate) fn fit_weights(
 
 /// Answers as the query protocol makes them (each sample compared with the best so far),
 /// from known values `f`: `(pairs, best)`.
+/// `β` (with the left-out sample's weight 0) and the slacks from clarabel's `x`.
+fn solution_from(x: &[f64], n: usize, leave_out: Option<usize>) -> QpSolution {
+    let mut beta = x[..n].to_vec();
+    if let Some(k) = leave_out {
+        beta[k] = 0.0;
+    }
+    QpSolution {
+        beta,
+        slack: x[n..].iter().map(|s| s.max(0.0)).collect(),
+    }
+}
+
 #[cfg(test)]
 pub(crate) fn protocol_pairs(xs: &[Vec<f64>], f: impl Fn(&[f64]) -> f64) -> (Vec<Pair>, usize) {
     let mut best = 0;
@@ -319,6 +346,7 @@ mod tests {
             sigma: 0.1,
             best_pair_weight: 10.0,
             max_iter: 100,
+            retry_max_iter: 1000,
             epsilon: 1.0,
         }
     }
@@ -381,8 +409,17 @@ mod tests {
             second: 0,
             preference: Preference::Same,
         }];
+        // One iteration is not enough; the cold retry with more iterations recovers …
         let p = QpParams {
             max_iter: 1,
+            retry_max_iter: 100,
+            ..params()
+        };
+        assert!(fit_weights(&phi, &pairs, 1, &p).is_ok());
+        // … and without it the failure is a typed error with clarabel's status.
+        let p = QpParams {
+            max_iter: 1,
+            retry_max_iter: 0,
             ..params()
         };
         match fit_weights(&phi, &pairs, 1, &p) {

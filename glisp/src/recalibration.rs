@@ -97,7 +97,13 @@ pub(crate) fn recalibrate(
     // One solver setup for all candidates and left-out samples (same answers).
     let mut refit = Refitter::new(xs.len(), pairs, best, qp);
     for (l, a) in grid.iter().enumerate() {
-        let e = loo_errors_with(&mut refit, xs, pairs, best, a * epsilon, rbf, qp.sigma)?;
+        // A candidate whose refits the solver cannot finish is never chosen (its error counts
+        // as the worst possible); if every candidate fails, ε stays as it is (α = 1).
+        let e = match loo_errors_with(&mut refit, xs, pairs, best, a * epsilon, rbf, qp.sigma) {
+            Ok(e) => e,
+            Err(GlispError::QpSolver { .. }) => usize::MAX,
+            Err(other) => return Err(other),
+        };
         errors.push(e);
         let closer = (a - 1.0).abs() < (grid[chosen] - 1.0).abs();
         if e < errors[chosen] || (e == errors[chosen] && closer) {
@@ -134,6 +140,7 @@ mod tests {
             sigma: 1.0 / 15.0,
             best_pair_weight: 10.0,
             max_iter: 100,
+            retry_max_iter: 1000,
             epsilon: 1.0,
         }
     }

@@ -124,7 +124,8 @@ pub struct Settings {
     pub lhs_designs: usize,
     /// `ρ`: penalty weight of known-constraint violation in the acquisition (default 1000).
     pub penalty: f64,
-    /// Clarabel's iteration limit for the QP (default 100).
+    /// Clarabel's iteration limit for the QP (default 100). A solve that fails is retried once
+    /// from a cold start with ten times as many iterations before it is an error.
     pub qp_max_iter: u32,
     /// A new sample never lies closer than this (scaled units) to an existing one (default 1e−6).
     pub min_distance: f64,
