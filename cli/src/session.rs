@@ -336,27 +336,22 @@ pub fn run_with(
             writeln!(out, "  told GLISp: infeasible (worse)")?;
             Answer::new(Preference::Worse).infeasible()
         } else {
-            let Some(pref) = prompt(
+            let asked = match prompt(
                 input,
                 out,
                 "Was this run better, as good as, or worse than the best so far? [b/s/w]",
                 &[("b", "better"), ("s", "same"), ("w", "worse")],
-            )?
-            else {
-                writeln!(
+            )? {
+                Some(pref) => prompt(
+                    input,
                     out,
-                    "\nend of input: stopped after {} answers; run the same command to resume",
-                    file.answers.len()
-                )?;
-                return Ok(());
+                    "Was it feasible (could you paint)? [y/n]",
+                    &[("y", "yes"), ("n", "no")],
+                )?
+                .map(|feasible| (pref, feasible)),
+                None => None,
             };
-            let Some(feasible) = prompt(
-                input,
-                out,
-                "Was it feasible (could you paint)? [y/n]",
-                &[("y", "yes"), ("n", "no")],
-            )?
-            else {
+            let Some((pref, feasible)) = asked else {
                 writeln!(
                     out,
                     "\nend of input: stopped after {} answers; run the same command to resume",

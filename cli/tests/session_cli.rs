@@ -73,6 +73,19 @@ fn finish(mut child: Child, answers: &[&str]) -> String {
     stdout
 }
 
+/// The state without the per-run loop-timing diagnostic (`missed_cycles` depends on how the
+/// machine scheduled the simulator's threads, not on the session).
+fn comparable(mut v: serde_json::Value) -> serde_json::Value {
+    if let Some(runs) = v["runs"].as_array_mut() {
+        for r in runs {
+            if let Some(o) = r.as_object_mut() {
+                o.remove("missed_cycles");
+            }
+        }
+    }
+    v
+}
+
 fn state(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("session.json")).unwrap()).unwrap()
 }
@@ -117,12 +130,16 @@ fn killed_at_a_random_answer_and_resumed_ends_like_an_uninterrupted_session() {
     let out = finish(session(&cut, &hand), &ANSWERS[k..]);
     assert!(out.contains("resuming"), "{out}");
     assert!(out.contains("the session is complete"), "{out}");
-    assert_eq!(state(&cut), reference, "resumed after {k} answers");
+    assert_eq!(
+        comparable(state(&cut)),
+        comparable(reference.clone()),
+        "resumed after {k} answers"
+    );
 
     // A complete session only reports its result.
     let out = finish(session(&cut, &hand), &[]);
     assert!(out.contains("the session is complete"), "{out}");
-    assert_eq!(state(&cut), reference);
+    assert_eq!(comparable(state(&cut)), comparable(reference));
 }
 
 #[test]
