@@ -4,7 +4,8 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
 use ur_rtde::protocol::{
-    decode_reply, OutputRecipe, Reply, Value, Version, UR_RTDE_DEFAULT_RECIPE,
+    decode_data_package, decode_reply, ClientSession, Event, OutputRecipe, Reply, SetupType, Value,
+    Version, UR_RTDE_DEFAULT_RECIPE,
 };
 use ur_rtde::sim::{SimConfig, Simulator};
 
@@ -24,16 +25,15 @@ fn sample_values(recipe: &OutputRecipe) -> Vec<Value> {
 fn codec(c: &mut Criterion) {
     let recipe = OutputRecipe::for_names(1, UR_RTDE_DEFAULT_RECIPE, 500.0).expect("known fields");
     let values = sample_values(&recipe);
-    let payload = recipe.encode(&values).expect("typed");
-    let frame = Reply::DataPackage {
-        recipe_id: Some(1),
-        payload: payload.clone(),
-    }
-    .to_bytes(Version::V2)
-    .expect("fits");
+    let mut frame = Vec::new();
+    recipe
+        .encode_frame_into(Version::V2, &values, &mut frame)
+        .expect("fits");
     let mut out = Vec::with_capacity(64);
     let mut g = c.benchmark_group("data_package_58_fields");
-    g.bench_function("decode (frame + recipe)", |b| {
+    // The path before the zero-copy decoder: the payload is copied out of the frame into the
+    // Reply, then every field becomes a Value.
+    g.bench_function("decode old: decode_reply + decode_into Vec<Value>", |b| {
         b.iter(|| {
             let (r, _) = decode_reply(black_box(&frame), Version::V2)
                 .expect("ok")
@@ -44,8 +44,59 @@ fn codec(c: &mut Criterion) {
             black_box(out.len())
         })
     });
+    g.bench_function(
+        "decode zero-copy: decode_data_package + decode_into Vec<Value> (all 58)",
+        |b| {
+            b.iter(|| {
+                let (d, _) = decode_data_package(black_box(&frame), Version::V2)
+                    .expect("ok")
+                    .expect("whole");
+                recipe.decode_into(d.payload, &mut out).expect("ok");
+                black_box(out.len())
+            })
+        },
+    );
+    g.bench_function(
+        "decode zero-copy: decode_data_package + robot_state (10 common fields)",
+        |b| {
+            b.iter(|| {
+                let (d, _) = decode_data_package(black_box(&frame), Version::V2)
+                    .expect("ok")
+                    .expect("whole");
+                black_box(recipe.robot_state(d.payload).expect("ok"))
+            })
+        },
+    );
+    let q = recipe.field("actual_q").expect("in the recipe");
+    g.bench_function(
+        "decode zero-copy: decode_data_package + view + timestamp and actual_q by name",
+        |b| {
+            b.iter(|| {
+                let (d, _) = decode_data_package(black_box(&frame), Version::V2)
+                    .expect("ok")
+                    .expect("whole");
+                let v = recipe.view(d.payload).expect("ok");
+                black_box((v.f64("timestamp").expect("ok"), v.value(q.index())))
+            })
+        },
+    );
+    // What the client does per package: frame buffer, recipe id and length checks, one copy
+    // of the payload into an owned State (one allocation), then the common fields.
+    let mut session = started_session(&recipe);
+    g.bench_function(
+        "client session: handle_bytes + poll_event + robot_state",
+        |b| {
+            b.iter(|| {
+                session.handle_bytes(black_box(&frame)).expect("ok");
+                match session.poll_event() {
+                    Some(Event::Data(s)) => black_box(s.robot_state()),
+                    _ => unreachable!("a data event"),
+                }
+            })
+        },
+    );
     let mut buf = Vec::with_capacity(frame.len());
-    g.bench_function("encode (recipe + frame)", |b| {
+    g.bench_function("encode old: encode_into + Reply::to_bytes", |b| {
         b.iter(|| {
             buf.clear();
             recipe
@@ -60,7 +111,41 @@ fn codec(c: &mut Criterion) {
             black_box(bytes.len())
         })
     });
+    let mut buf = Vec::with_capacity(frame.len());
+    g.bench_function("encode one pass: encode_frame_into (reused buffer)", |b| {
+        b.iter(|| {
+            buf.clear();
+            recipe
+                .encode_frame_into(Version::V2, black_box(&values), &mut buf)
+                .expect("ok");
+            black_box(buf.len())
+        })
+    });
     g.finish();
+}
+
+/// A session that has negotiated v2, set up `recipe` and started.
+fn started_session(recipe: &OutputRecipe) -> ClientSession {
+    let mut s = ClientSession::new();
+    let feed = |s: &mut ClientSession, r: Reply| {
+        s.handle_bytes(&r.to_bytes(Version::V2).expect("fits"))
+            .expect("ok")
+    };
+    s.request_protocol_version(Version::V2).expect("idle");
+    feed(&mut s, Reply::ProtocolVersion { accepted: true });
+    let names: Vec<&str> = recipe.names().iter().map(String::as_str).collect();
+    s.setup_outputs(&names, 500.0).expect("idle");
+    feed(
+        &mut s,
+        Reply::SetupOutputs {
+            recipe_id: Some(recipe.id),
+            types: recipe.types().iter().map(|t| SetupType::Type(*t)).collect(),
+        },
+    );
+    s.start().expect("idle");
+    feed(&mut s, Reply::Start { accepted: true });
+    while s.poll_event().is_some() {}
+    s
 }
 
 fn round_trip(c: &mut Criterion) {

@@ -4,13 +4,15 @@
 use std::collections::VecDeque;
 use std::io::{Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
 use crate::protocol::{
     ClientSession, ControllerVersion, Event, InputRecipe, OutputRecipe, TextMessage, Value, Version,
 };
+/// One received data package ([`State`]) and its common fields ([`RobotState`]); defined in
+/// [`protocol`](crate::protocol), where they are read in place.
+pub use crate::protocol::{RobotState, State};
 
 /// Client settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,144 +29,6 @@ impl Default for ClientConfig {
         ClientConfig {
             connect_timeout: Duration::from_secs(2),
             timeout: Duration::from_secs(1),
-        }
-    }
-}
-
-/// One received data package, with its recipe.
-///
-/// # Examples
-/// ```
-/// use std::sync::Arc;
-/// use ur_rtde::client::State;
-/// use ur_rtde::protocol::{OutputRecipe, Value};
-/// let recipe = Arc::new(OutputRecipe::for_names(1, &["timestamp", "runtime_state"], 500.0)?);
-/// let s = State::new(recipe, vec![Value::Double(0.004), Value::Uint32(2)]);
-/// assert_eq!(s.f64("timestamp")?, 0.004);
-/// assert_eq!(s.u32("runtime_state")?, 2);
-/// assert!(s.f64("actual_q").is_err());
-/// assert_eq!(s.robot_state().runtime_state, Some(2));
-/// # Ok::<(), ur_rtde::Error>(())
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct State {
-    recipe: Arc<OutputRecipe>,
-    values: Vec<Value>,
-}
-
-/// The common fields of a state, when they are in the recipe.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RobotState {
-    /// Controller time (s).
-    pub timestamp: Option<f64>,
-    /// Joint positions (rad).
-    pub actual_q: Option<[f64; 6]>,
-    /// Joint speeds (rad/s).
-    pub actual_qd: Option<[f64; 6]>,
-    /// Target joint positions (rad).
-    pub target_q: Option<[f64; 6]>,
-    /// Flange pose in base (x, y, z m; rotation vector rad).
-    pub actual_tcp_pose: Option<[f64; 6]>,
-    /// robot_mode (7 = RUNNING).
-    pub robot_mode: Option<i32>,
-    /// safety_mode (1 = NORMAL).
-    pub safety_mode: Option<i32>,
-    /// runtime_state (2 = PLAYING).
-    pub runtime_state: Option<u32>,
-    /// robot_status_bits.
-    pub robot_status_bits: Option<u32>,
-    /// safety_status_bits.
-    pub safety_status_bits: Option<u32>,
-}
-
-impl State {
-    /// A state from a recipe and its values.
-    pub fn new(recipe: Arc<OutputRecipe>, values: Vec<Value>) -> State {
-        State { recipe, values }
-    }
-
-    /// The recipe.
-    pub fn recipe(&self) -> &OutputRecipe {
-        &self.recipe
-    }
-
-    /// All values in recipe order.
-    pub fn values(&self) -> &[Value] {
-        &self.values
-    }
-
-    /// A value by field name.
-    pub fn get(&self, name: &str) -> Option<&Value> {
-        self.recipe.index_of(name).and_then(|i| self.values.get(i))
-    }
-
-    fn need(&self, name: &str) -> Result<&Value> {
-        self.get(name).ok_or_else(|| Error::MissingField {
-            name: name.to_owned(),
-        })
-    }
-
-    /// A `DOUBLE` field.
-    pub fn f64(&self, name: &str) -> Result<f64> {
-        match self.need(name)? {
-            Value::Double(v) => Ok(*v),
-            v => Err(Error::FieldType {
-                name: name.to_owned(),
-                expected: "DOUBLE",
-                actual: v.field_type(),
-            }),
-        }
-    }
-
-    /// A `VECTOR6D` field.
-    pub fn vector6(&self, name: &str) -> Result<[f64; 6]> {
-        match self.need(name)? {
-            Value::Vector6d(v) => Ok(*v),
-            v => Err(Error::FieldType {
-                name: name.to_owned(),
-                expected: "VECTOR6D",
-                actual: v.field_type(),
-            }),
-        }
-    }
-
-    /// An `INT32` field.
-    pub fn i32(&self, name: &str) -> Result<i32> {
-        match self.need(name)? {
-            Value::Int32(v) => Ok(*v),
-            v => Err(Error::FieldType {
-                name: name.to_owned(),
-                expected: "INT32",
-                actual: v.field_type(),
-            }),
-        }
-    }
-
-    /// A `UINT32` field.
-    pub fn u32(&self, name: &str) -> Result<u32> {
-        match self.need(name)? {
-            Value::Uint32(v) => Ok(*v),
-            v => Err(Error::FieldType {
-                name: name.to_owned(),
-                expected: "UINT32",
-                actual: v.field_type(),
-            }),
-        }
-    }
-
-    /// The common fields that are present.
-    pub fn robot_state(&self) -> RobotState {
-        RobotState {
-            timestamp: self.f64("timestamp").ok(),
-            actual_q: self.vector6("actual_q").ok(),
-            actual_qd: self.vector6("actual_qd").ok(),
-            target_q: self.vector6("target_q").ok(),
-            actual_tcp_pose: self.vector6("actual_TCP_pose").ok(),
-            robot_mode: self.i32("robot_mode").ok(),
-            safety_mode: self.i32("safety_mode").ok(),
-            runtime_state: self.u32("runtime_state").ok(),
-            robot_status_bits: self.u32("robot_status_bits").ok(),
-            safety_status_bits: self.u32("safety_status_bits").ok(),
         }
     }
 }
@@ -208,9 +72,8 @@ pub struct RtdeClient {
     session: ClientSession,
     buf: Vec<u8>,
     texts: VecDeque<TextMessage>,
-    data: VecDeque<Vec<Value>>,
+    data: VecDeque<State>,
     replies: VecDeque<Event>,
-    recipe: Option<Arc<OutputRecipe>>,
     inputs: Vec<InputRecipe>,
     controller: ControllerVersion,
     setup: Setup,
@@ -255,7 +118,6 @@ impl RtdeClient {
             texts: VecDeque::new(),
             data: VecDeque::new(),
             replies: VecDeque::new(),
-            recipe: None,
             inputs: Vec::new(),
             controller: ControllerVersion {
                 major: 0,
@@ -306,7 +168,7 @@ impl RtdeClient {
 
     /// The output recipe, once set up.
     pub fn output_recipe(&self) -> Option<&OutputRecipe> {
-        self.recipe.as_deref()
+        self.session.output_recipe()
     }
 
     /// The input recipes set up on this connection, in setup order.
@@ -399,7 +261,6 @@ impl RtdeClient {
         self.flush()?;
         match self.wait_reply("output setup reply")? {
             Event::Outputs(r) => {
-                self.recipe = Some(Arc::new(r.clone()));
                 self.setup.outputs = Some((
                     names.iter().map(|s| (*s).to_owned()).collect(),
                     frequency_hz,
@@ -457,11 +318,8 @@ impl RtdeClient {
     pub fn receive(&mut self) -> Result<State> {
         let deadline = Instant::now() + self.config.timeout;
         loop {
-            if let Some(values) = self.data.pop_front() {
-                let recipe = self.recipe.clone().ok_or_else(|| Error::MissingField {
-                    name: "output recipe".into(),
-                })?;
-                return Ok(State::new(recipe, values));
+            if let Some(state) = self.data.pop_front() {
+                return Ok(state);
             }
             self.pump(deadline, "data package")?;
         }
@@ -472,9 +330,9 @@ impl RtdeClient {
         let first = self.receive()?;
         let skipped = self.data.len();
         match self.data.pop_back() {
-            Some(values) => {
+            Some(newest) => {
                 self.data.clear();
-                Ok((State::new(first.recipe, values), skipped))
+                Ok((newest, skipped))
             }
             None => Ok((first, 0)),
         }
@@ -505,7 +363,6 @@ impl RtdeClient {
         self.session = ClientSession::new();
         self.data.clear();
         self.replies.clear();
-        self.recipe = None;
         self.inputs.clear();
         self.handshake()?;
         if let Some((names, f)) = &setup.outputs {

@@ -87,6 +87,22 @@ pub enum ProtocolError {
         /// Bytes present.
         actual: usize,
     },
+    /// A field's bytes lie beyond the end of a data package payload.
+    #[error(
+        "data package for recipe {recipe_id}: field {name:?} at offset {offset} needs {size} bytes, the payload has {actual}"
+    )]
+    Truncated {
+        /// Recipe id.
+        recipe_id: u8,
+        /// Field name.
+        name: String,
+        /// Byte offset of the field in the payload.
+        offset: usize,
+        /// Size of the field.
+        size: usize,
+        /// Payload length.
+        actual: usize,
+    },
     /// The number of values does not match the recipe.
     #[error("recipe {recipe_id} has {expected} fields, {actual} values given")]
     ValueCount {

@@ -248,6 +248,37 @@ fn frame(ptype: u8, payload_len: usize, out: &mut Vec<u8>) -> Result<(), Protoco
     Ok(())
 }
 
+/// Appends one data package frame to `out` in a single pass: the header, the recipe id if
+/// given, then whatever `payload` writes; the size field is patched afterwards. On an error
+/// (from `payload`, or a package over 65535 bytes) `out` is left as it was.
+pub(crate) fn data_frame_into<E: From<ProtocolError>>(
+    recipe_id: Option<u8>,
+    out: &mut Vec<u8>,
+    payload: impl FnOnce(&mut Vec<u8>) -> Result<(), E>,
+) -> Result<(), E> {
+    let start = out.len();
+    out.extend_from_slice(&[0, 0, ptype::DATA_PACKAGE]);
+    if let Some(id) = recipe_id {
+        out.push(id);
+    }
+    let written = payload(out).and_then(|()| {
+        let len = out.len() - start;
+        u16::try_from(len).map_err(|_| ProtocolError::PackageTooLarge { len }.into())
+    });
+    match written {
+        Ok(size) => {
+            if let Some(head) = out.get_mut(start..start + 2) {
+                head.copy_from_slice(&size.to_be_bytes());
+            }
+            Ok(())
+        }
+        Err(e) => {
+            out.truncate(start);
+            Err(e)
+        }
+    }
+}
+
 fn join_names(names: &[String]) -> Result<String, ProtocolError> {
     for n in names {
         if n.is_empty() || n.contains(',') || !n.is_ascii() || n.contains(char::is_whitespace) {

@@ -5,16 +5,19 @@
 //! big-endian. Nothing here touches a socket, a thread or a clock.
 
 mod codec;
+mod data;
 mod fields;
 mod recipe;
 mod session;
 mod types;
 
+pub(crate) use codec::data_frame_into;
 pub use codec::{
     decode_reply, decode_request, ptype, split_frame, ControllerVersion, Frame, FrameBuffer,
     MessageLevel, Reply, Request, SetupType, TextMessage, Version, HEADER_LEN, MAX_NAMES_LEN,
     MAX_PACKAGE_LEN,
 };
+pub use data::{decode_data_package, DataPackageRef, DataView, Field, RobotState, State};
 pub use fields::{
     input_field_type, output_field_type, Register, INPUT_FIELDS, OUTPUT_FIELDS,
     UR_RTDE_DEFAULT_RECIPE,

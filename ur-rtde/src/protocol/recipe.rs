@@ -1,7 +1,8 @@
 //! Typed recipes: the field lists of an output or input setup, and encode/decode of the data
 //! packages that follow them.
 
-use super::codec::SetupType;
+use super::codec::{data_frame_into, SetupType, Version};
+use super::data::{CommonOffsets, DataView, Field, RobotState};
 use super::fields::{input_field_type, output_field_type};
 use super::types::{FieldType, Value};
 use crate::error::{Error, ProtocolError};
@@ -11,6 +12,8 @@ use crate::error::{Error, ProtocolError};
 struct Layout {
     names: Vec<String>,
     types: Vec<FieldType>,
+    /// Payload offset of every field.
+    offsets: Vec<usize>,
     size: usize,
 }
 
@@ -51,8 +54,40 @@ impl Layout {
     }
 
     fn new(names: Vec<String>, types: Vec<FieldType>) -> Layout {
-        let size = types.iter().map(|t| t.size()).sum();
-        Layout { names, types, size }
+        let mut size = 0;
+        let offsets = types
+            .iter()
+            .map(|t| {
+                let off = size;
+                size += t.size();
+                off
+            })
+            .collect();
+        Layout {
+            names,
+            types,
+            offsets,
+            size,
+        }
+    }
+
+    fn check_len(&self, recipe_id: u8, payload: &[u8]) -> Result<(), ProtocolError> {
+        if payload.len() != self.size {
+            return Err(ProtocolError::DataLength {
+                recipe_id,
+                expected: self.size,
+                actual: payload.len(),
+            });
+        }
+        Ok(())
+    }
+
+    fn field_at(&self, index: usize) -> Option<Field> {
+        Some(Field {
+            index,
+            offset: *self.offsets.get(index)?,
+            ty: *self.types.get(index)?,
+        })
     }
 
     fn decode_into(
@@ -61,25 +96,21 @@ impl Layout {
         payload: &[u8],
         out: &mut Vec<Value>,
     ) -> Result<(), ProtocolError> {
-        if payload.len() != self.size {
-            return Err(ProtocolError::DataLength {
-                recipe_id,
-                expected: self.size,
-                actual: payload.len(),
-            });
-        }
-        out.clear();
-        let mut off = 0;
-        for &t in &self.types {
-            let v = payload.get(off..).and_then(|b| Value::decode(t, b)).ok_or(
-                ProtocolError::DataLength {
+        self.check_len(recipe_id, payload)?;
+        // Overwrite in place: no capacity check per value once the vector has grown.
+        out.resize(self.types.len(), Value::Bool(false));
+        let fields = self.types.iter().zip(&self.offsets);
+        for (i, (slot, (&t, &off))) in out.iter_mut().zip(fields).enumerate() {
+            *slot = payload
+                .get(off..)
+                .and_then(|b| Value::decode(t, b))
+                .ok_or_else(|| ProtocolError::Truncated {
                     recipe_id,
-                    expected: self.size,
+                    name: self.names.get(i).cloned().unwrap_or_default(),
+                    offset: off,
+                    size: t.size(),
                     actual: payload.len(),
-                },
-            )?;
-            out.push(v);
-            off += t.size();
+                })?;
         }
         Ok(())
     }
@@ -97,17 +128,19 @@ impl Layout {
                 actual: values.len(),
             });
         }
+        let start = out.len();
+        out.reserve(self.size);
         for ((v, t), n) in values.iter().zip(&self.types).zip(&self.names) {
             if v.field_type() != *t {
+                out.truncate(start);
                 return Err(ProtocolError::TypeMismatch {
                     name: n.clone(),
                     expected: *t,
                     actual: v.field_type(),
                 });
             }
+            v.encode(out);
         }
-        out.reserve(self.size);
-        values.iter().for_each(|v| v.encode(out));
         Ok(())
     }
 
@@ -136,6 +169,7 @@ pub struct OutputRecipe {
     /// Output frequency asked for.
     pub frequency_hz: f64,
     layout: Layout,
+    common: CommonOffsets,
 }
 
 impl OutputRecipe {
@@ -146,10 +180,13 @@ impl OutputRecipe {
         types: &[SetupType],
         frequency_hz: f64,
     ) -> Result<OutputRecipe, Error> {
+        let layout = Layout::from_reply(names, types)?;
+        let common = CommonOffsets::new(&layout.names, &layout.types, &layout.offsets);
         Ok(OutputRecipe {
             id,
             frequency_hz,
-            layout: Layout::from_reply(names, types)?,
+            layout,
+            common,
         })
     }
 
@@ -205,6 +242,47 @@ impl OutputRecipe {
     /// Appends the encoded values to `out`.
     pub fn encode_into(&self, values: &[Value], out: &mut Vec<u8>) -> Result<(), ProtocolError> {
         self.layout.encode(self.id, values, out)
+    }
+
+    /// Appends a whole data package frame (header, the recipe id in v2, the values) to `out`
+    /// in one pass, with no intermediate buffer (the controller's side). On an error `out` is
+    /// left as it was.
+    pub fn encode_frame_into(
+        &self,
+        version: Version,
+        values: &[Value],
+        out: &mut Vec<u8>,
+    ) -> Result<(), ProtocolError> {
+        let id = (version == Version::V2).then_some(self.id);
+        data_frame_into(id, out, |out| self.layout.encode(self.id, values, out))
+    }
+
+    /// Where a field lies in the payload, by name.
+    pub fn field(&self, name: &str) -> Option<Field> {
+        self.layout.field_at(self.layout.index_of(name)?)
+    }
+
+    /// Where the field at recipe position `index` lies in the payload.
+    pub fn field_at(&self, index: usize) -> Option<Field> {
+        self.layout.field_at(index)
+    }
+
+    /// Reads a payload in place: checks its length once ([`ProtocolError::DataLength`]) and
+    /// returns a view whose accessors decode single fields where they lie.
+    pub fn view<'a>(&'a self, payload: &'a [u8]) -> Result<DataView<'a>, ProtocolError> {
+        self.layout.check_len(self.id, payload)?;
+        Ok(DataView::new_unchecked(self, payload))
+    }
+
+    /// Decodes the common fields present in the recipe straight from a payload (length
+    /// checked), through offsets computed when the recipe was built.
+    pub fn robot_state(&self, payload: &[u8]) -> Result<RobotState, ProtocolError> {
+        self.layout.check_len(self.id, payload)?;
+        Ok(self.common.read(payload))
+    }
+
+    pub(crate) fn common(&self) -> &CommonOffsets {
+        &self.common
     }
 }
 
@@ -270,6 +348,18 @@ impl InputRecipe {
         let mut out = Vec::new();
         self.layout.encode(self.id, values, &mut out)?;
         Ok(out)
+    }
+
+    /// Appends a whole input data package frame (header, recipe id, values) to `out` in one
+    /// pass, with no intermediate buffer. On an error `out` is left as it was.
+    pub fn encode_frame_into(
+        &self,
+        values: &[Value],
+        out: &mut Vec<u8>,
+    ) -> Result<(), ProtocolError> {
+        data_frame_into(Some(self.id), out, |out| {
+            self.layout.encode(self.id, values, out)
+        })
     }
 
     /// Decodes an input data package payload (the controller's side).

@@ -3,10 +3,12 @@
 //! ([`ClientSession::handle_bytes`]) and come out as [`Event`]s. No sockets, threads or clocks.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 use super::codec::{
-    ControllerVersion, FrameBuffer, Reply, Request, SetupType, TextMessage, Version,
+    ptype, ControllerVersion, FrameBuffer, Reply, Request, SetupType, TextMessage, Version,
 };
+use super::data::{DataPackageRef, State};
 use super::recipe::{InputRecipe, OutputRecipe};
 use super::types::Value;
 use crate::error::ProtocolError;
@@ -64,8 +66,8 @@ pub enum Event {
         /// Whether the controller accepted.
         accepted: bool,
     },
-    /// One data package of the output recipe.
-    Data(Vec<Value>),
+    /// One data package of the output recipe (its payload, read in place by the accessors).
+    Data(State),
     /// A text message (may arrive at any time).
     Text(TextMessage),
 }
@@ -117,8 +119,8 @@ impl Pending {
 /// let data = Reply::DataPackage { recipe_id: Some(1), payload: 0.002f64.to_be_bytes().to_vec() };
 /// s.handle_bytes(&data.to_bytes(Version::V2)?)?;
 /// let events: Vec<Event> = std::iter::from_fn(|| s.poll_event()).collect();
-/// assert!(matches!(events.last(), Some(Event::Data(v)) if v[0].as_f64() == Some(0.002)));
-/// # Ok::<(), ur_rtde::ProtocolError>(())
+/// assert!(matches!(events.last(), Some(Event::Data(d)) if d.f64("timestamp").ok() == Some(0.002)));
+/// # Ok::<(), ur_rtde::Error>(())
 /// ```
 #[derive(Debug, Clone)]
 pub struct ClientSession {
@@ -128,7 +130,7 @@ pub struct ClientSession {
     transmit: Vec<u8>,
     rx: FrameBuffer,
     events: VecDeque<Event>,
-    outputs: Option<OutputRecipe>,
+    outputs: Option<Arc<OutputRecipe>>,
     inputs: Vec<InputRecipe>,
 }
 
@@ -170,7 +172,7 @@ impl ClientSession {
 
     /// The output recipe, once set up.
     pub fn output_recipe(&self) -> Option<&OutputRecipe> {
-        self.outputs.as_ref()
+        self.outputs.as_deref()
     }
 
     /// An input recipe by id.
@@ -257,16 +259,11 @@ impl ClientSession {
     /// Queues a `U` with input values for recipe `id` (checked against the recipe).
     pub fn send_inputs(&mut self, id: u8, values: &[Value]) -> Result<(), ProtocolError> {
         let recipe = self
-            .input_recipe(id)
+            .inputs
+            .iter()
+            .find(|r| r.id == id)
             .ok_or(ProtocolError::UnknownRecipe { recipe_id: id })?;
-        let payload = recipe.encode(values)?;
-        self.send(
-            &Request::DataPackage {
-                recipe_id: id,
-                payload,
-            },
-            None,
-        )
+        recipe.encode_frame_into(values, &mut self.transmit)
     }
 
     /// Queues a text message for the controller log.
@@ -289,10 +286,17 @@ impl ClientSession {
     pub fn handle_bytes(&mut self, bytes: &[u8]) -> Result<(), ProtocolError> {
         self.rx.push(bytes);
         loop {
-            let reply = match self.rx.next_reply(self.version)? {
-                None => return Ok(()),
-                Some(r) => r,
+            let Some((t, p)) = self.rx.next_frame()? else {
+                return Ok(());
             };
+            if t == ptype::DATA_PACKAGE {
+                // Read in place: only the payload is copied, into the event.
+                let package = DataPackageRef::from_frame(t, p, self.version)?;
+                let state = data_state(self.outputs.as_ref(), package)?;
+                self.events.push_back(Event::Data(state));
+                continue;
+            }
+            let reply = Reply::decode_frame(t, p, self.version)?;
             self.handle_reply(reply)?;
         }
     }
@@ -304,20 +308,12 @@ impl ClientSession {
                 return Ok(());
             }
             Reply::DataPackage { recipe_id, payload } => {
-                let recipe = self
-                    .outputs
-                    .as_ref()
-                    .ok_or(ProtocolError::UnexpectedReply {
-                        ptype: b'U',
-                        expected: "no data before an output setup",
-                    })?;
-                if let Some(id) = recipe_id {
-                    if id != recipe.id {
-                        return Err(ProtocolError::UnknownRecipe { recipe_id: id });
-                    }
-                }
-                let values = recipe.decode(&payload)?;
-                self.events.push_back(Event::Data(values));
+                let package = DataPackageRef {
+                    recipe_id,
+                    payload: &payload,
+                };
+                let state = data_state(self.outputs.as_ref(), package)?;
+                self.events.push_back(Event::Data(state));
                 return Ok(());
             }
             _ => {}
@@ -355,7 +351,7 @@ impl ClientSession {
                         frequency_hz,
                     )
                     .map_err(|_| count_error(&names, &types))?;
-                    self.outputs = Some(r.clone());
+                    self.outputs = Some(Arc::new(r.clone()));
                     Event::Outputs(r)
                 }
             },
@@ -395,6 +391,22 @@ impl ClientSession {
     }
 }
 
+fn data_state(
+    outputs: Option<&Arc<OutputRecipe>>,
+    package: DataPackageRef<'_>,
+) -> Result<State, ProtocolError> {
+    let recipe = outputs.ok_or(ProtocolError::UnexpectedReply {
+        ptype: ptype::DATA_PACKAGE,
+        expected: "no data before an output setup",
+    })?;
+    if let Some(id) = package.recipe_id {
+        if id != recipe.id {
+            return Err(ProtocolError::UnknownRecipe { recipe_id: id });
+        }
+    }
+    State::from_payload(recipe.clone(), package.payload.to_vec())
+}
+
 fn count_error(names: &[String], types: &[SetupType]) -> ProtocolError {
     ProtocolError::ValueCount {
         recipe_id: 0,
@@ -431,7 +443,6 @@ fn setup_rejection(
 }
 
 fn reply_type(r: &Reply) -> u8 {
-    use super::codec::ptype;
     match r {
         Reply::ProtocolVersion { .. } => ptype::REQUEST_PROTOCOL_VERSION,
         Reply::UrcontrolVersion(_) => ptype::GET_URCONTROL_VERSION,

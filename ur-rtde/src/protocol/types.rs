@@ -140,34 +140,35 @@ pub enum Value {
     Vector6Uint32([u32; 6]),
 }
 
-fn be_f64(b: &[u8], i: usize) -> Option<f64> {
-    let s = b.get(i * 8..i * 8 + 8)?;
-    let mut a = [0u8; 8];
-    a.copy_from_slice(s);
-    Some(f64::from_be_bytes(a))
+fn chunk<const N: usize>(b: &[u8]) -> Option<[u8; N]> {
+    b.first_chunk::<N>().copied()
 }
 
-fn be_u32(b: &[u8], i: usize) -> Option<u32> {
-    let s = b.get(i * 4..i * 4 + 4)?;
-    let mut a = [0u8; 4];
-    a.copy_from_slice(s);
-    Some(u32::from_be_bytes(a))
-}
-
-fn arr_f64<const N: usize>(b: &[u8]) -> Option<[f64; N]> {
+fn arr_f64<const N: usize, const B: usize>(b: &[u8]) -> Option<[f64; N]> {
+    let bytes = chunk::<B>(b)?;
     let mut out = [0.0; N];
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = be_f64(b, i)?;
+    for (o, c) in out.iter_mut().zip(bytes.chunks_exact(8)) {
+        *o = f64::from_be_bytes(c.try_into().ok()?);
     }
     Some(out)
 }
 
-fn arr_u32<const N: usize>(b: &[u8]) -> Option<[u32; N]> {
-    let mut out = [0u32; N];
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = be_u32(b, i)?;
+fn arr_u32(b: &[u8]) -> Option<[u32; 6]> {
+    let bytes = chunk::<24>(b)?;
+    let mut out = [0u32; 6];
+    for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+        *o = u32::from_be_bytes(c.try_into().ok()?);
     }
     Some(out)
+}
+
+/// The big-endian bytes of `N` numbers of `W` bytes each, as one array of `B` = `N`·`W`.
+fn be_bytes<const W: usize, const B: usize>(words: impl Iterator<Item = [u8; W]>) -> [u8; B] {
+    let mut out = [0u8; B];
+    for (o, w) in out.chunks_exact_mut(W).zip(words) {
+        o.copy_from_slice(&w);
+    }
+    out
 }
 
 impl Value {
@@ -196,18 +197,18 @@ impl Value {
             Value::Uint64(v) => out.extend_from_slice(&v.to_be_bytes()),
             Value::Int32(v) => out.extend_from_slice(&v.to_be_bytes()),
             Value::Double(v) => out.extend_from_slice(&v.to_be_bytes()),
-            Value::Vector3d(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_be_bytes())),
-            Value::Vector6d(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_be_bytes())),
-            Value::Vector6Int32(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_be_bytes())),
-            Value::Vector6Uint32(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_be_bytes())),
+            Value::Vector3d(v) => {
+                out.extend_from_slice(&be_bytes::<8, 24>(v.iter().map(|x| x.to_be_bytes())))
+            }
+            Value::Vector6d(v) => {
+                out.extend_from_slice(&be_bytes::<8, 48>(v.iter().map(|x| x.to_be_bytes())))
+            }
+            Value::Vector6Int32(v) => {
+                out.extend_from_slice(&be_bytes::<4, 24>(v.iter().map(|x| x.to_be_bytes())))
+            }
+            Value::Vector6Uint32(v) => {
+                out.extend_from_slice(&be_bytes::<4, 24>(v.iter().map(|x| x.to_be_bytes())))
+            }
         }
     }
 
@@ -216,19 +217,14 @@ impl Value {
         Some(match ty {
             FieldType::Bool => Value::Bool(*bytes.first()? != 0),
             FieldType::Uint8 => Value::Uint8(*bytes.first()?),
-            FieldType::Uint32 => Value::Uint32(be_u32(bytes, 0)?),
-            FieldType::Int32 => Value::Int32(be_u32(bytes, 0)? as i32),
-            FieldType::Uint64 => {
-                let s = bytes.get(..8)?;
-                let mut a = [0u8; 8];
-                a.copy_from_slice(s);
-                Value::Uint64(u64::from_be_bytes(a))
-            }
-            FieldType::Double => Value::Double(be_f64(bytes, 0)?),
-            FieldType::Vector3d => Value::Vector3d(arr_f64::<3>(bytes)?),
-            FieldType::Vector6d => Value::Vector6d(arr_f64::<6>(bytes)?),
-            FieldType::Vector6Int32 => Value::Vector6Int32(arr_u32::<6>(bytes)?.map(|x| x as i32)),
-            FieldType::Vector6Uint32 => Value::Vector6Uint32(arr_u32::<6>(bytes)?),
+            FieldType::Uint32 => Value::Uint32(u32::from_be_bytes(chunk(bytes)?)),
+            FieldType::Int32 => Value::Int32(i32::from_be_bytes(chunk(bytes)?)),
+            FieldType::Uint64 => Value::Uint64(u64::from_be_bytes(chunk(bytes)?)),
+            FieldType::Double => Value::Double(f64::from_be_bytes(chunk(bytes)?)),
+            FieldType::Vector3d => Value::Vector3d(arr_f64::<3, 24>(bytes)?),
+            FieldType::Vector6d => Value::Vector6d(arr_f64::<6, 48>(bytes)?),
+            FieldType::Vector6Int32 => Value::Vector6Int32(arr_u32(bytes)?.map(|x| x as i32)),
+            FieldType::Vector6Uint32 => Value::Vector6Uint32(arr_u32(bytes)?),
         })
     }
 

@@ -9,8 +9,8 @@ use std::time::Duration;
 use super::robot::{Snapshot, Source, DT_S};
 use super::{Shared, Subscriber};
 use crate::protocol::{
-    input_field_type, output_field_type, FieldType, FrameBuffer, MessageLevel, Reply, Request,
-    SetupType, TextMessage, Value, Version,
+    data_frame_into, input_field_type, output_field_type, FieldType, FrameBuffer, MessageLevel,
+    Reply, Request, SetupType, TextMessage, Value, Version,
 };
 use crate::ProtocolError;
 
@@ -22,17 +22,21 @@ pub(crate) struct ServerOutputs {
 }
 
 impl ServerOutputs {
-    pub fn encode(&self, snap: &Snapshot, version: Version, out: &mut Vec<u8>) {
+    /// One data package frame, written in one pass into `out` (cleared first).
+    pub fn encode(
+        &self,
+        snap: &Snapshot,
+        version: Version,
+        out: &mut Vec<u8>,
+    ) -> Result<(), ProtocolError> {
         out.clear();
-        out.extend_from_slice(&[0, 0, b'U']);
-        if version == Version::V2 {
-            out.push(self.id);
-        }
-        for s in &self.sources {
-            s.value(snap).encode(out);
-        }
-        let len = u16::try_from(out.len()).unwrap_or(u16::MAX);
-        out[..2].copy_from_slice(&len.to_be_bytes());
+        let id = (version == Version::V2).then_some(self.id);
+        data_frame_into(id, out, |out| {
+            for s in &self.sources {
+                s.value(snap).encode(out);
+            }
+            Ok::<(), ProtocolError>(())
+        })
     }
 }
 
@@ -399,7 +403,11 @@ fn stream_out(
                 continue;
             }
             next_due = snap.tick + period;
-            o.encode(&snap, version, &mut buf);
+            // A recipe over the 16-bit size cannot be streamed (its name list is bounded,
+            // so this does not happen); nothing malformed is ever sent.
+            if o.encode(&snap, version, &mut buf).is_err() {
+                continue;
+            }
         }
         let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());
         if w.write_all(&buf).is_err() {

@@ -1,0 +1,422 @@
+//! Data packages without copies: a frame seen in place ([`DataPackageRef`]), typed reads of
+//! the big-endian fields where they lie ([`DataView`], through the recipe's precomputed offset
+//! table), the common fields decoded straight into a [`RobotState`], and [`State`], one owned
+//! package with the same accessors.
+
+use std::sync::Arc;
+
+use super::codec::{ptype, split_frame, Version};
+use super::recipe::OutputRecipe;
+use super::types::{FieldType, Value};
+use crate::error::{Error, ProtocolError};
+
+/// A data package (`U`) frame seen in place: the recipe id and the payload borrowed from the
+/// receive buffer.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::protocol::{decode_data_package, OutputRecipe, Value, Version};
+/// let recipe = OutputRecipe::for_names(1, &["timestamp", "actual_q"], 500.0)?;
+/// let mut frame = Vec::new();
+/// let q = [0.0, -1.57, 1.57, 0.0, 1.57, 0.0];
+/// recipe.encode_frame_into(Version::V2, &[Value::Double(0.25), Value::Vector6d(q)], &mut frame)?;
+/// assert_eq!(decode_data_package(&frame[..10], Version::V2)?, None); // need more bytes
+/// let (package, used) = decode_data_package(&frame, Version::V2)?.expect("whole frame");
+/// assert_eq!((package.recipe_id, used), (Some(1), frame.len()));
+/// let view = recipe.view(package.payload)?;
+/// assert_eq!(view.f64("timestamp")?, 0.25);
+/// assert_eq!(recipe.robot_state(package.payload)?.actual_q, Some(q));
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DataPackageRef<'a> {
+    /// Output recipe id (v2 only).
+    pub recipe_id: Option<u8>,
+    /// The encoded field values, borrowed.
+    pub payload: &'a [u8],
+}
+
+impl<'a> DataPackageRef<'a> {
+    /// A controller data package from the type byte and payload of one complete frame; any
+    /// other type is [`ProtocolError::UnexpectedReply`], a v2 frame without its recipe id
+    /// [`ProtocolError::PayloadLength`].
+    pub fn from_frame(
+        ptype: u8,
+        payload: &'a [u8],
+        version: Version,
+    ) -> Result<DataPackageRef<'a>, ProtocolError> {
+        if ptype != ptype::DATA_PACKAGE {
+            return Err(ProtocolError::UnexpectedReply {
+                ptype,
+                expected: "a data package",
+            });
+        }
+        match version {
+            Version::V1 => Ok(DataPackageRef {
+                recipe_id: None,
+                payload,
+            }),
+            Version::V2 => match payload.split_first() {
+                Some((id, rest)) => Ok(DataPackageRef {
+                    recipe_id: Some(*id),
+                    payload: rest,
+                }),
+                None => Err(ProtocolError::PayloadLength {
+                    ptype,
+                    expected: 1,
+                    actual: 0,
+                }),
+            },
+        }
+    }
+}
+
+/// Cuts the next frame off the front of `buf` as a controller data package, without copying:
+/// `Ok(None)` means "need more bytes"; a frame of another type is
+/// [`ProtocolError::UnexpectedReply`] (use [`decode_reply`](super::decode_reply) for a stream
+/// that mixes types, or [`FrameBuffer::next_frame`](super::FrameBuffer::next_frame) and
+/// [`DataPackageRef::from_frame`]).
+pub fn decode_data_package(
+    buf: &[u8],
+    version: Version,
+) -> Result<Option<(DataPackageRef<'_>, usize)>, ProtocolError> {
+    match split_frame(buf)? {
+        None => Ok(None),
+        Some((t, p, used)) => Ok(Some((DataPackageRef::from_frame(t, p, version)?, used))),
+    }
+}
+
+/// Where one field of a recipe lies in its data packages (from [`OutputRecipe::field`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Field {
+    pub(crate) index: usize,
+    pub(crate) offset: usize,
+    pub(crate) ty: FieldType,
+}
+
+impl Field {
+    /// Position in the recipe.
+    pub fn index(&self) -> usize {
+        self.index
+    }
+
+    /// Byte offset in the payload.
+    pub fn offset(&self) -> usize {
+        self.offset
+    }
+
+    /// Wire type.
+    pub fn field_type(&self) -> FieldType {
+        self.ty
+    }
+}
+
+fn bytes<const N: usize>(p: &[u8], off: usize) -> Option<[u8; N]> {
+    p.get(off..off.checked_add(N)?)?.try_into().ok()
+}
+
+fn read_f64(p: &[u8], off: usize) -> Option<f64> {
+    bytes::<8>(p, off).map(f64::from_be_bytes)
+}
+
+fn read_u32(p: &[u8], off: usize) -> Option<u32> {
+    bytes::<4>(p, off).map(u32::from_be_bytes)
+}
+
+fn read_i32(p: &[u8], off: usize) -> Option<i32> {
+    bytes::<4>(p, off).map(i32::from_be_bytes)
+}
+
+fn read_vector6d(p: &[u8], off: usize) -> Option<[f64; 6]> {
+    let b = bytes::<48>(p, off)?;
+    let mut out = [0.0; 6];
+    for (o, c) in out.iter_mut().zip(b.chunks_exact(8)) {
+        *o = f64::from_be_bytes(c.try_into().ok()?);
+    }
+    Some(out)
+}
+
+/// The common fields of a state, when they are in the recipe (with the type the accessors of
+/// [`DataView`] expect: `DOUBLE`, `VECTOR6D`, `INT32`, `UINT32`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RobotState {
+    /// Controller time (s).
+    pub timestamp: Option<f64>,
+    /// Joint positions (rad).
+    pub actual_q: Option<[f64; 6]>,
+    /// Joint speeds (rad/s).
+    pub actual_qd: Option<[f64; 6]>,
+    /// Target joint positions (rad).
+    pub target_q: Option<[f64; 6]>,
+    /// Flange pose in base (x, y, z m; rotation vector rad).
+    pub actual_tcp_pose: Option<[f64; 6]>,
+    /// robot_mode (7 = RUNNING).
+    pub robot_mode: Option<i32>,
+    /// safety_mode (1 = NORMAL).
+    pub safety_mode: Option<i32>,
+    /// runtime_state (2 = PLAYING).
+    pub runtime_state: Option<u32>,
+    /// robot_status_bits.
+    pub robot_status_bits: Option<u32>,
+    /// safety_status_bits.
+    pub safety_status_bits: Option<u32>,
+}
+
+/// Payload offsets of the [`RobotState`] fields present in a recipe with the expected type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct CommonOffsets {
+    timestamp: Option<usize>,
+    actual_q: Option<usize>,
+    actual_qd: Option<usize>,
+    target_q: Option<usize>,
+    actual_tcp_pose: Option<usize>,
+    robot_mode: Option<usize>,
+    safety_mode: Option<usize>,
+    runtime_state: Option<usize>,
+    robot_status_bits: Option<usize>,
+    safety_status_bits: Option<usize>,
+}
+
+impl CommonOffsets {
+    pub(crate) fn new(names: &[String], types: &[FieldType], offsets: &[usize]) -> CommonOffsets {
+        let at = |name: &str, ty: FieldType| {
+            names
+                .iter()
+                .zip(types)
+                .zip(offsets)
+                .find(|((n, t), _)| n.as_str() == name && **t == ty)
+                .map(|(_, off)| *off)
+        };
+        CommonOffsets {
+            timestamp: at("timestamp", FieldType::Double),
+            actual_q: at("actual_q", FieldType::Vector6d),
+            actual_qd: at("actual_qd", FieldType::Vector6d),
+            target_q: at("target_q", FieldType::Vector6d),
+            actual_tcp_pose: at("actual_TCP_pose", FieldType::Vector6d),
+            robot_mode: at("robot_mode", FieldType::Int32),
+            safety_mode: at("safety_mode", FieldType::Int32),
+            runtime_state: at("runtime_state", FieldType::Uint32),
+            robot_status_bits: at("robot_status_bits", FieldType::Uint32),
+            safety_status_bits: at("safety_status_bits", FieldType::Uint32),
+        }
+    }
+
+    /// Reads the fields from a payload whose length was checked against the recipe.
+    pub(crate) fn read(&self, p: &[u8]) -> RobotState {
+        let v6 = |o: Option<usize>| o.and_then(|o| read_vector6d(p, o));
+        let u = |o: Option<usize>| o.and_then(|o| read_u32(p, o));
+        let i = |o: Option<usize>| o.and_then(|o| read_i32(p, o));
+        RobotState {
+            timestamp: self.timestamp.and_then(|o| read_f64(p, o)),
+            actual_q: v6(self.actual_q),
+            actual_qd: v6(self.actual_qd),
+            target_q: v6(self.target_q),
+            actual_tcp_pose: v6(self.actual_tcp_pose),
+            robot_mode: i(self.robot_mode),
+            safety_mode: i(self.safety_mode),
+            runtime_state: u(self.runtime_state),
+            robot_status_bits: u(self.robot_status_bits),
+            safety_status_bits: u(self.safety_status_bits),
+        }
+    }
+}
+
+/// A data package payload read in place through its recipe (from [`OutputRecipe::view`],
+/// which checks the length once). Nothing is copied or allocated except by
+/// [`values`](DataView::values).
+///
+/// # Examples
+/// ```
+/// use ur_rtde::protocol::{OutputRecipe, Value};
+/// let recipe = OutputRecipe::for_names(1, &["timestamp", "robot_mode"], 500.0)?;
+/// let payload = recipe.encode(&[Value::Double(0.004), Value::Int32(7)])?;
+/// let view = recipe.view(&payload)?;
+/// assert_eq!(view.f64("timestamp")?, 0.004);
+/// assert_eq!(view.i32("robot_mode")?, 7);
+/// assert!(view.u32("robot_mode").is_err()); // INT32, not UINT32
+/// let mode = recipe.field("robot_mode").expect("in the recipe");
+/// assert_eq!(view.value(mode.index()), Some(Value::Int32(7)));
+/// assert!(recipe.view(&payload[..11]).is_err()); // truncated: a typed error
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct DataView<'a> {
+    recipe: &'a OutputRecipe,
+    payload: &'a [u8],
+}
+
+impl<'a> DataView<'a> {
+    /// A view of a payload whose length the caller has checked against the recipe.
+    pub(crate) fn new_unchecked(recipe: &'a OutputRecipe, payload: &'a [u8]) -> DataView<'a> {
+        DataView { recipe, payload }
+    }
+
+    /// The recipe.
+    pub fn recipe(&self) -> &'a OutputRecipe {
+        self.recipe
+    }
+
+    /// The encoded values.
+    pub fn payload(&self) -> &'a [u8] {
+        self.payload
+    }
+
+    /// The value at recipe position `index`.
+    pub fn value(&self, index: usize) -> Option<Value> {
+        let f = self.recipe.field_at(index)?;
+        Value::decode(f.ty, self.payload.get(f.offset..)?)
+    }
+
+    /// A value by field name.
+    pub fn get(&self, name: &str) -> Option<Value> {
+        self.value(self.recipe.index_of(name)?)
+    }
+
+    /// Every value in recipe order (allocates the vector).
+    pub fn values(&self) -> Vec<Value> {
+        (0..self.recipe.types().len())
+            .filter_map(|i| self.value(i))
+            .collect()
+    }
+
+    fn typed<T>(
+        &self,
+        name: &str,
+        ty: FieldType,
+        read: fn(&[u8], usize) -> Option<T>,
+    ) -> Result<T, Error> {
+        let f = self.recipe.field(name).ok_or_else(|| Error::MissingField {
+            name: name.to_owned(),
+        })?;
+        if f.ty != ty {
+            return Err(Error::FieldType {
+                name: name.to_owned(),
+                expected: ty.name(),
+                actual: f.ty,
+            });
+        }
+        read(self.payload, f.offset).ok_or_else(|| {
+            ProtocolError::Truncated {
+                recipe_id: self.recipe.id,
+                name: name.to_owned(),
+                offset: f.offset,
+                size: ty.size(),
+                actual: self.payload.len(),
+            }
+            .into()
+        })
+    }
+
+    /// A `DOUBLE` field.
+    pub fn f64(&self, name: &str) -> Result<f64, Error> {
+        self.typed(name, FieldType::Double, read_f64)
+    }
+
+    /// A `VECTOR6D` field.
+    pub fn vector6(&self, name: &str) -> Result<[f64; 6], Error> {
+        self.typed(name, FieldType::Vector6d, read_vector6d)
+    }
+
+    /// An `INT32` field.
+    pub fn i32(&self, name: &str) -> Result<i32, Error> {
+        self.typed(name, FieldType::Int32, read_i32)
+    }
+
+    /// A `UINT32` field.
+    pub fn u32(&self, name: &str) -> Result<u32, Error> {
+        self.typed(name, FieldType::Uint32, read_u32)
+    }
+
+    /// The common fields that are present, read through the recipe's offset table.
+    pub fn robot_state(&self) -> RobotState {
+        self.recipe.common().read(self.payload)
+    }
+}
+
+/// One received data package, owned: its recipe and its payload bytes (length checked), read
+/// in place by the accessors.
+///
+/// # Examples
+/// ```
+/// use std::sync::Arc;
+/// use ur_rtde::protocol::{OutputRecipe, State, Value};
+/// let recipe = Arc::new(OutputRecipe::for_names(1, &["timestamp", "runtime_state"], 500.0)?);
+/// let s = State::new(recipe, &[Value::Double(0.004), Value::Uint32(2)])?;
+/// assert_eq!(s.f64("timestamp")?, 0.004);
+/// assert_eq!(s.u32("runtime_state")?, 2);
+/// assert!(s.f64("actual_q").is_err());
+/// assert_eq!(s.robot_state().runtime_state, Some(2));
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    recipe: Arc<OutputRecipe>,
+    payload: Vec<u8>,
+}
+
+impl State {
+    /// A state from a recipe and its values (count and types checked).
+    pub fn new(recipe: Arc<OutputRecipe>, values: &[Value]) -> Result<State, ProtocolError> {
+        let payload = recipe.encode(values)?;
+        Ok(State { recipe, payload })
+    }
+
+    /// A state from a recipe and an encoded payload (length checked).
+    pub fn from_payload(
+        recipe: Arc<OutputRecipe>,
+        payload: Vec<u8>,
+    ) -> Result<State, ProtocolError> {
+        recipe.view(&payload)?;
+        Ok(State { recipe, payload })
+    }
+
+    /// The payload read in place.
+    pub fn view(&self) -> DataView<'_> {
+        DataView::new_unchecked(&self.recipe, &self.payload)
+    }
+
+    /// The recipe.
+    pub fn recipe(&self) -> &OutputRecipe {
+        &self.recipe
+    }
+
+    /// The encoded values.
+    pub fn payload(&self) -> &[u8] {
+        &self.payload
+    }
+
+    /// All values in recipe order (decoded into a new vector).
+    pub fn values(&self) -> Vec<Value> {
+        self.view().values()
+    }
+
+    /// A value by field name.
+    pub fn get(&self, name: &str) -> Option<Value> {
+        self.view().get(name)
+    }
+
+    /// A `DOUBLE` field.
+    pub fn f64(&self, name: &str) -> Result<f64, Error> {
+        self.view().f64(name)
+    }
+
+    /// A `VECTOR6D` field.
+    pub fn vector6(&self, name: &str) -> Result<[f64; 6], Error> {
+        self.view().vector6(name)
+    }
+
+    /// An `INT32` field.
+    pub fn i32(&self, name: &str) -> Result<i32, Error> {
+        self.view().i32(name)
+    }
+
+    /// A `UINT32` field.
+    pub fn u32(&self, name: &str) -> Result<u32, Error> {
+        self.view().u32(name)
+    }
+
+    /// The common fields that are present.
+    pub fn robot_state(&self) -> RobotState {
+        self.view().robot_state()
+    }
+}
