@@ -11,6 +11,7 @@ mod recipe;
 mod session;
 mod types;
 
+#[cfg(feature = "sim")]
 pub(crate) use codec::data_frame_into;
 pub use codec::{
     decode_reply, decode_request, ptype, split_frame, ControllerVersion, Frame, FrameBuffer,
