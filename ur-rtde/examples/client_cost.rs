@@ -6,6 +6,7 @@
 //! ```text
 //! client_cost HOST SECONDS         # receive only; receive + robot_state; receive + all values
 //! client_cost HOST SECONDS servo   # wall time of servo_j calls, one per 500 Hz state
+//! client_cost - N lockstep          # N step_servo_j round trips to an in-process lockstep simulator
 //! ```
 //! Prints one JSON object per line.
 
@@ -14,6 +15,7 @@ use std::time::Instant;
 use ur_rtde::client::{ClientConfig, RtdeClient};
 use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
 use ur_rtde::protocol::UR_RTDE_DEFAULT_RECIPE;
+use ur_rtde::sim::{SimConfig, Simulator};
 
 fn cpu_ns() -> Result<u64, String> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").map_err(|e| e.to_string())?;
@@ -88,12 +90,53 @@ fn servo_calls(host: &str, seconds: f64) -> Result<(), Box<dyn std::error::Error
     Ok(())
 }
 
+fn lockstep_round_trips(n: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let sim = Simulator::start(SimConfig {
+        lockstep: true,
+        ..SimConfig::ephemeral()
+    })?;
+    let cfg = ControlConfig {
+        script_port: sim.script_addr().port(),
+        ..ControlConfig::default()
+    };
+    let mut robot = RobotControl::connect("127.0.0.1", sim.rtde_addr().port(), cfg)?;
+    let mut q = robot
+        .last_state()
+        .and_then(|s| s.actual_q)
+        .ok_or("no actual_q")?;
+    let (q0, p) = (q[0], ServoParams::default());
+    let mut lat = Vec::with_capacity(n);
+    for k in 0..n + 1000 {
+        q[0] = q0 + 0.1 * ((k as f64) * 0.002).sin();
+        let t = Instant::now();
+        robot.step_servo_j(&q, &p)?;
+        if k >= 1000 {
+            lat.push(t.elapsed().as_nanos() as u64);
+        }
+    }
+    if lat.is_empty() {
+        return Err("no round trip".into());
+    }
+    lat.sort_unstable();
+    let pct = |f: f64| lat[((lat.len() - 1) as f64 * f) as usize];
+    println!(
+        "{{\"client\":\"ours\",\"what\":\"lockstep step_servo_j round trip\",\"n\":{},\"p50_ns\":{},\"p99_ns\":{}}}",
+        lat.len(),
+        pct(0.5),
+        pct(0.99)
+    );
+    robot.stop_script()?;
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let host = args.first().map_or("127.0.0.1", String::as_str);
     let seconds: f64 = args.get(1).map_or(Ok(5.0), |s| s.parse())?;
-    if args.get(2).map(String::as_str) == Some("servo") {
-        return servo_calls(host, seconds);
+    match args.get(2).map(String::as_str) {
+        Some("servo") => return servo_calls(host, seconds),
+        Some("lockstep") => return lockstep_round_trips(seconds as usize),
+        _ => {}
     }
     for work in ["none", "robot_state", "all_values"] {
         receive_run(host, seconds, work)?;

@@ -17,6 +17,54 @@ struct Layout {
     size: usize,
 }
 
+/// The names whose setup reply entry is `want`.
+pub(crate) fn names_with(names: &[String], types: &[SetupType], want: SetupType) -> Vec<String> {
+    names
+        .iter()
+        .zip(types)
+        .filter(|(_, t)| **t == want)
+        .map(|(n, _)| n.clone())
+        .collect()
+}
+
+/// Names and the setup reply the field table gives for them (unknown names: `NOT_FOUND`).
+fn table_reply(
+    names: &[&str],
+    lookup: fn(&str) -> Option<FieldType>,
+) -> (Vec<String>, Vec<SetupType>) {
+    let owned = names.iter().map(|s| (*s).to_owned()).collect();
+    let types = names
+        .iter()
+        .map(|n| lookup(n).map_or(SetupType::NotFound, SetupType::Type))
+        .collect();
+    (owned, types)
+}
+
+/// The accessors both recipe kinds share, over their `layout`.
+macro_rules! layout_accessors {
+    () => {
+        /// Field names in order.
+        pub fn names(&self) -> &[String] {
+            &self.layout.names
+        }
+
+        /// Field types in order.
+        pub fn types(&self) -> &[FieldType] {
+            &self.layout.types
+        }
+
+        /// Payload size of one data package (without the recipe id byte).
+        pub fn payload_len(&self) -> usize {
+            self.layout.size
+        }
+
+        /// Position of a field.
+        pub fn index_of(&self, name: &str) -> Option<usize> {
+            self.layout.index_of(name)
+        }
+    };
+}
+
 impl Layout {
     fn from_reply(names: &[String], types: &[SetupType]) -> Result<Layout, Error> {
         if names.len() != types.len() {
@@ -27,19 +75,11 @@ impl Layout {
             }
             .into());
         }
-        let pick = |want: SetupType| -> Vec<String> {
-            names
-                .iter()
-                .zip(types)
-                .filter(|(_, t)| **t == want)
-                .map(|(n, _)| n.clone())
-                .collect()
-        };
-        let not_found = pick(SetupType::NotFound);
+        let not_found = names_with(names, types, SetupType::NotFound);
         if !not_found.is_empty() {
             return Err(Error::NotFound { fields: not_found });
         }
-        let in_use = pick(SetupType::InUse);
+        let in_use = names_with(names, types, SetupType::InUse);
         if !in_use.is_empty() {
             return Err(Error::InUse { fields: in_use });
         }
@@ -192,33 +232,11 @@ impl OutputRecipe {
 
     /// A recipe from the field table (what the controller would answer).
     pub fn for_names(id: u8, names: &[&str], frequency_hz: f64) -> Result<OutputRecipe, Error> {
-        let owned: Vec<String> = names.iter().map(|s| (*s).to_owned()).collect();
-        let types: Vec<SetupType> = names
-            .iter()
-            .map(|n| output_field_type(n).map_or(SetupType::NotFound, SetupType::Type))
-            .collect();
+        let (owned, types) = table_reply(names, output_field_type);
         OutputRecipe::from_reply(id, &owned, &types, frequency_hz)
     }
 
-    /// Field names in order.
-    pub fn names(&self) -> &[String] {
-        &self.layout.names
-    }
-
-    /// Field types in order.
-    pub fn types(&self) -> &[FieldType] {
-        &self.layout.types
-    }
-
-    /// Payload size of one data package (without the recipe id byte).
-    pub fn payload_len(&self) -> usize {
-        self.layout.size
-    }
-
-    /// Position of a field.
-    pub fn index_of(&self, name: &str) -> Option<usize> {
-        self.layout.index_of(name)
-    }
+    layout_accessors!();
 
     /// Decodes a data package payload (without the recipe id).
     pub fn decode(&self, payload: &[u8]) -> Result<Vec<Value>, ProtocolError> {
@@ -315,33 +333,11 @@ impl InputRecipe {
 
     /// A recipe from the field table.
     pub fn for_names(id: u8, names: &[&str]) -> Result<InputRecipe, Error> {
-        let owned: Vec<String> = names.iter().map(|s| (*s).to_owned()).collect();
-        let types: Vec<SetupType> = names
-            .iter()
-            .map(|n| input_field_type(n).map_or(SetupType::NotFound, SetupType::Type))
-            .collect();
+        let (owned, types) = table_reply(names, input_field_type);
         InputRecipe::from_reply(id, &owned, &types)
     }
 
-    /// Field names in order.
-    pub fn names(&self) -> &[String] {
-        &self.layout.names
-    }
-
-    /// Field types in order.
-    pub fn types(&self) -> &[FieldType] {
-        &self.layout.types
-    }
-
-    /// Payload size (without the recipe id byte).
-    pub fn payload_len(&self) -> usize {
-        self.layout.size
-    }
-
-    /// Position of a field.
-    pub fn index_of(&self, name: &str) -> Option<usize> {
-        self.layout.index_of(name)
-    }
+    layout_accessors!();
 
     /// Encodes values in recipe order, checking count and types.
     pub fn encode(&self, values: &[Value]) -> Result<Vec<u8>, ProtocolError> {

@@ -9,7 +9,7 @@ use super::codec::{
     ptype, ControllerVersion, FrameBuffer, Reply, Request, SetupType, TextMessage, Version,
 };
 use super::data::{DataPackageRef, State};
-use super::recipe::{InputRecipe, OutputRecipe};
+use super::recipe::{names_with, InputRecipe, OutputRecipe};
 use super::types::Value;
 use crate::error::ProtocolError;
 
@@ -423,16 +423,8 @@ fn setup_rejection(
     if names.len() != types.len() {
         return Err(count_error(names, types));
     }
-    let pick = |want| -> Vec<String> {
-        names
-            .iter()
-            .zip(types)
-            .filter(|(_, t)| **t == want)
-            .map(|(n, _)| n.clone())
-            .collect()
-    };
-    let not_found = pick(SetupType::NotFound);
-    let in_use = pick(SetupType::InUse);
+    let not_found = names_with(names, types, SetupType::NotFound);
+    let in_use = names_with(names, types, SetupType::InUse);
     Ok(
         (!not_found.is_empty() || !in_use.is_empty()).then_some(Event::SetupRejected {
             request,
