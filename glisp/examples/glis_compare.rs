@@ -128,7 +128,7 @@ fn problems() -> Vec<Problem> {
 }
 
 /// Knobs for choosing the PSO termination by benchmark: `GLIS_PSO_ITERS`, `GLIS_PSO_STALL`,
-/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1).
+/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1), `GLIS_LAMBDA`, `GLIS_DELTA_E`, `GLIS_THREADS`.
 fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
     let var = |k: &str| std::env::var(k).ok();
     if let Some(v) = var("GLIS_PSO_ITERS") {
@@ -142,6 +142,15 @@ fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(v) = var("GLIS_PSO_POLISH") {
         s.pso.polish = v == "1";
+    }
+    if let Some(v) = var("GLIS_LAMBDA") {
+        s.lambda = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_DELTA_E") {
+        s.delta_e = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_THREADS") {
+        s.threads = v.parse()?;
     }
     if let Some(v) = var("GLIS_RECALIBRATE") {
         s.recalibrate = v == "1";

@@ -454,6 +454,7 @@ impl Glisp {
                     epsilon,
                     st.rbf,
                     &self.qp_params(epsilon),
+                    st.worker_threads(),
                 )?;
                 epsilon = r.epsilon_after;
                 recal = Some(r);

@@ -68,7 +68,7 @@ fn loo_errors_with(
     Ok(errors)
 }
 
-/// [`loo_errors_with`] with its own solver.
+/// [`candidate_errors`] of one `ε`.
 #[cfg(test)]
 pub(crate) fn loo_errors(
     xs: &[Vec<f64>],
@@ -78,11 +78,37 @@ pub(crate) fn loo_errors(
     rbf: Rbf,
     qp: &QpParams,
 ) -> Result<usize, GlispError> {
+    Ok(candidate_errors(&[(0, epsilon)], xs, pairs, best, rbf, qp)?[0].1)
+}
+
+/// Leave-one-out errors of the candidates `(l, ε_l)`, with one solver setup for all of them
+/// (same answers). A candidate whose refits the solver cannot finish counts as the worst
+/// possible (`usize::MAX`), so it is never chosen.
+fn candidate_errors(
+    candidates: &[(usize, f64)],
+    xs: &[Vec<f64>],
+    pairs: &[Pair],
+    best: usize,
+    rbf: Rbf,
+    qp: &QpParams,
+) -> Result<Vec<(usize, usize)>, GlispError> {
     let mut refit = Refitter::new(xs.len(), pairs, best, qp);
-    loo_errors_with(&mut refit, xs, pairs, best, epsilon, rbf, qp.sigma)
+    let mut out = Vec::with_capacity(candidates.len());
+    for &(l, eps) in candidates {
+        let e = match loo_errors_with(&mut refit, xs, pairs, best, eps, rbf, qp.sigma) {
+            Ok(e) => e,
+            Err(GlispError::QpSolver { .. }) => usize::MAX,
+            Err(other) => return Err(other),
+        };
+        out.push((l, e));
+    }
+    Ok(out)
 }
 
 /// Chooses `ε*` among `α_l ε`: fewest errors, ties to the candidate closest to `ε`.
+///
+/// The ten candidates are independent: they are scored on up to `threads` threads (each with
+/// its own solver) and combined in grid order, so the result does not depend on `threads`.
 pub(crate) fn recalibrate(
     xs: &[Vec<f64>],
     pairs: &[Pair],
@@ -90,23 +116,45 @@ pub(crate) fn recalibrate(
     epsilon: f64,
     rbf: Rbf,
     qp: &QpParams,
+    threads: usize,
 ) -> Result<Recalibration, GlispError> {
     let grid = alpha_grid();
-    let mut errors = Vec::with_capacity(grid.len());
+    let threads = threads.clamp(1, grid.len());
+    // Candidate l goes to worker l mod threads (cheap and expensive ε alternate).
+    let shares: Vec<Vec<(usize, f64)>> = (0..threads)
+        .map(|t| {
+            (t..grid.len())
+                .step_by(threads)
+                .map(|l| (l, grid[l] * epsilon))
+                .collect()
+        })
+        .collect();
+    let scored: Vec<Result<Vec<(usize, usize)>, GlispError>> = if threads == 1 {
+        vec![candidate_errors(&shares[0], xs, pairs, best, rbf, qp)]
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = shares
+                .iter()
+                .map(|c| scope.spawn(move || candidate_errors(c, xs, pairs, best, rbf, qp)))
+                .collect();
+            handles
+                .into_iter()
+                // A worker can only panic where the single-threaded path would have too.
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        })
+    };
+    let mut errors = vec![usize::MAX; grid.len()];
+    for part in scored {
+        for (l, e) in part? {
+            errors[l] = e;
+        }
+    }
+    // If every candidate fails, ε stays as it is (α = 1 wins the tie).
     let mut chosen = 0;
-    // One solver setup for all candidates and left-out samples (same answers).
-    let mut refit = Refitter::new(xs.len(), pairs, best, qp);
-    for (l, a) in grid.iter().enumerate() {
-        // A candidate whose refits the solver cannot finish is never chosen (its error counts
-        // as the worst possible); if every candidate fails, ε stays as it is (α = 1).
-        let e = match loo_errors_with(&mut refit, xs, pairs, best, a * epsilon, rbf, qp.sigma) {
-            Ok(e) => e,
-            Err(GlispError::QpSolver { .. }) => usize::MAX,
-            Err(other) => return Err(other),
-        };
-        errors.push(e);
-        let closer = (a - 1.0).abs() < (grid[chosen] - 1.0).abs();
-        if e < errors[chosen] || (e == errors[chosen] && closer) {
+    for l in 0..grid.len() {
+        let closer = (grid[l] - 1.0).abs() < (grid[chosen] - 1.0).abs();
+        if errors[l] < errors[chosen] || (errors[l] == errors[chosen] && closer) {
             chosen = l;
         }
     }
@@ -158,7 +206,7 @@ mod tests {
     #[test]
     fn chooses_the_fewest_errors_with_ties_to_the_current_epsilon() {
         let (xs, pairs, best) = problem();
-        let r = recalibrate(&xs, &pairs, best, 1.0, Rbf::InverseQuadratic, &qp()).unwrap();
+        let r = recalibrate(&xs, &pairs, best, 1.0, Rbf::InverseQuadratic, &qp(), 1).unwrap();
         assert_eq!(r.errors.len(), 10);
         let min = *r.errors.iter().min().unwrap();
         let grid = alpha_grid();
@@ -177,11 +225,22 @@ mod tests {
     #[test]
     fn candidates_scale_the_current_epsilon() {
         let (xs, pairs, best) = problem();
-        let r = recalibrate(&xs, &pairs, best, 3.0, Rbf::InverseQuadratic, &qp()).unwrap();
+        let r = recalibrate(&xs, &pairs, best, 3.0, Rbf::InverseQuadratic, &qp(), 3).unwrap();
         let ratio = r.epsilon_after / 3.0;
         assert!(alpha_grid().iter().any(|a| (a - ratio).abs() < 1e-12));
         let e0 = loo_errors(&xs, &pairs, best, 0.3, Rbf::InverseQuadratic, &qp()).unwrap();
         assert_eq!(e0, r.errors[0]);
+    }
+
+    #[test]
+    fn threads_do_not_change_the_result() {
+        let (xs, pairs, best) = problem();
+        let one = recalibrate(&xs, &pairs, best, 0.7, Rbf::InverseQuadratic, &qp(), 1).unwrap();
+        for t in [2, 4, 10, 64] {
+            let r = recalibrate(&xs, &pairs, best, 0.7, Rbf::InverseQuadratic, &qp(), t).unwrap();
+            assert_eq!(r, one, "{t} threads");
+        }
+        assert!(one.errors.iter().all(|&e| e < usize::MAX));
     }
 
     #[test]

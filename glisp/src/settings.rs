@@ -133,6 +133,9 @@ pub struct Settings {
     pub linear: Option<LinearConstraints>,
     /// Particle swarm of the acquisition search.
     pub pso: PsoSettings,
+    /// Threads that score the ten ε candidates of a recalibration; 0 (the default) means the
+    /// machine's available parallelism. The result does not depend on it.
+    pub threads: usize,
 }
 
 impl Default for Settings {
@@ -154,6 +157,7 @@ impl Default for Settings {
             min_distance: 1e-6,
             linear: None,
             pso: PsoSettings::default(),
+            threads: 0,
         }
     }
 }
@@ -183,6 +187,15 @@ fn check_pos(field: &'static str, v: f64) -> Result<(), GlispError> {
 }
 
 impl Settings {
+    /// Worker threads of a recalibration: `threads`, or the available parallelism if 0.
+    pub fn worker_threads(&self) -> usize {
+        if self.threads > 0 {
+            self.threads
+        } else {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        }
+    }
+
     /// `N̄` for a problem of dimension `dim`.
     pub fn initial_samples(&self, dim: usize) -> usize {
         self.initial.unwrap_or(2 * dim)
