@@ -232,6 +232,8 @@ fn every_field_in_the_table_has_a_type_and_registers_cover_their_ranges() {
     assert_eq!(output_field_type("input_int_register_007"), None);
     let r = OutputRecipe::for_names(1, UR_RTDE_DEFAULT_RECIPE, 500.0).unwrap();
     assert_eq!(r.names().len(), 58);
+    // 1 176 payload bytes: a 1 180-byte v2 frame with the header and the recipe id.
+    assert_eq!(r.payload_len(), 1176);
 }
 
 #[test]
