@@ -128,7 +128,7 @@ fn problems() -> Vec<Problem> {
 }
 
 /// Knobs for choosing the PSO termination by benchmark: `GLIS_PSO_ITERS`, `GLIS_PSO_STALL`,
-/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1), `GLIS_LAMBDA`, `GLIS_DELTA_E`, `GLIS_THREADS`.
+/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1), `GLIS_LAMBDA`, `GLIS_DELTA_E`, `GLIS_THREADS`, `GLIS_LHS`.
 fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
     let var = |k: &str| std::env::var(k).ok();
     if let Some(v) = var("GLIS_PSO_ITERS") {
@@ -148,6 +148,9 @@ fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(v) = var("GLIS_DELTA_E") {
         s.delta_e = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_LHS") {
+        s.lhs_designs = v.parse()?;
     }
     if let Some(v) = var("GLIS_THREADS") {
         s.threads = v.parse()?;

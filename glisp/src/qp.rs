@@ -16,6 +16,9 @@ use clarabel::solver::{
 };
 use faer::Mat;
 
+/// Iterative refinement steps per KKT solve on the first attempt (clarabel's default is 10).
+const FAST_REFINEMENT_STEPS: u32 = 1;
+
 /// One answered comparison in sample indices: `first` compared with `second`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Pair {
@@ -218,14 +221,24 @@ impl<'a> Refitter<'a> {
             answers,
             source,
         };
-        let fresh = |max_iter: u32, lambda: f64, nz: Vec<f64>| {
+        // `careful`: clarabel's default iterative refinement of every KKT solve (up to 10
+        // steps). The first attempt refines once: the stopping test is on the true residuals,
+        // so the accuracy is the same, and it halves the time (README, benchmark); the
+        // retries after a failure are careful.
+        let fresh = |max_iter: u32, lambda: f64, nz: Vec<f64>, careful: bool| {
             let a = CscMatrix::new(pr.rows, n + m, pr.colptr.clone(), pr.rowval.clone(), nz);
+            let defaults = DefaultSettings::<f64>::default();
             let settings = DefaultSettings {
                 verbose: false,
                 max_iter,
                 // Required for data updates; small dense problems gain nothing from it.
                 presolve_enable: false,
-                ..DefaultSettings::default()
+                iterative_refinement_max_iter: if careful {
+                    defaults.iterative_refinement_max_iter
+                } else {
+                    FAST_REFINEMENT_STEPS
+                },
+                ..defaults
             };
             let cones = [NonnegativeConeT(pr.rows)];
             DefaultSolver::new(&pr.p_matrix(lambda), &pr.q, &a, &b, &cones, settings)
@@ -237,7 +250,12 @@ impl<'a> Refitter<'a> {
         };
         if !reused {
             // First solve, or an update that was refused (not expected: presolve is off).
-            self.solver = Some(fresh(self.params.max_iter, self.params.lambda, nz.clone())?);
+            self.solver = Some(fresh(
+                self.params.max_iter,
+                self.params.lambda,
+                nz.clone(),
+                false,
+            )?);
         }
         let accept = |s: &DefaultSolver<f64>| {
             matches!(
@@ -258,7 +276,7 @@ impl<'a> Refitter<'a> {
             // method where a cold start converges. Last, with a stronger ridge λ = 1e-3 on β
             // (better conditioned; the preferences still hold up to their slacks).
             for lambda in [self.params.lambda, self.params.lambda.max(1e-3)] {
-                let mut s = fresh(self.params.retry_max_iter, lambda, nz.clone())?;
+                let mut s = fresh(self.params.retry_max_iter, lambda, nz.clone(), true)?;
                 s.solve();
                 status = s.solution.status;
                 solved = accept(&s);
