@@ -44,6 +44,7 @@ struct Setup {
 ///
 /// # Examples
 /// ```
+/// # #[cfg(feature = "sim")] {
 /// use ur_rtde::client::{ClientConfig, RtdeClient};
 /// use ur_rtde::protocol::Value;
 /// use ur_rtde::sim::{SimConfig, Simulator};
@@ -61,6 +62,7 @@ struct Setup {
 ///     if seen == 42 { break; }
 /// }
 /// assert_eq!(seen, 42);
+/// # }
 /// # Ok::<(), ur_rtde::Error>(())
 /// ```
 #[derive(Debug)]

@@ -130,6 +130,7 @@ pub struct PolyscopeVersion {
 ///
 /// # Examples
 /// ```
+/// # #[cfg(feature = "sim")] {
 /// use std::time::Duration;
 /// use ur_rtde::dashboard::{DashboardClient, RobotMode, ProgramRunState};
 /// use ur_rtde::sim::{SimConfig, Simulator};
@@ -142,6 +143,7 @@ pub struct PolyscopeVersion {
 /// assert_eq!(d.program_state()?.state, ProgramRunState::Playing);
 /// d.stop()?;
 /// assert!(d.is_in_remote_control()?);
+/// # }
 /// # Ok::<(), ur_rtde::Error>(())
 /// ```
 #[derive(Debug)]

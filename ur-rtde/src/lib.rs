@@ -1,4 +1,10 @@
-#![doc = include_str!("../README.md")]
+// The README's example runs the simulator, so it is the crate doc (and a doctest) with `sim`.
+#![cfg_attr(feature = "sim", doc = include_str!("../README.md"))]
+#![cfg_attr(
+    not(feature = "sim"),
+    doc = "RTDE protocol (sans-IO) and client, UR5e control, dashboard and kinematics. \
+           The README (the crate doc with the default `sim` feature) has the example."
+)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 #![cfg_attr(

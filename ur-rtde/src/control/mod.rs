@@ -147,6 +147,7 @@ pub struct ControlStats {
 ///
 /// # Examples
 /// ```
+/// # #[cfg(feature = "sim")] {
 /// use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
 /// use ur_rtde::sim::{SimConfig, Simulator};
 /// let sim = Simulator::start(SimConfig { lockstep: true, ..SimConfig::ephemeral() })?;
@@ -163,6 +164,7 @@ pub struct ControlStats {
 /// assert!(robot.servo_j(&[f64::NAN; 6], &ServoParams::default()).is_err());
 /// assert_eq!(robot.stats().missed_cycles, 0);
 /// robot.stop_script()?;
+/// # }
 /// # Ok::<(), ur_rtde::Error>(())
 /// ```
 #[derive(Debug)]
