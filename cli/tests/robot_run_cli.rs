@@ -4,7 +4,7 @@
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_copaint");
 
@@ -118,30 +118,48 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
         .port();
     let sender = std::thread::spawn(move || {
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
-        let dest = ("127.0.0.1", port);
+        // Connected, so that datagrams to a port nobody has bound yet come back as errors:
+        // the schedule below starts once the CLI listens (it starts its run on the first
+        // valid reading).
+        tx.connect(("127.0.0.1", port)).unwrap();
         // The hand aligned with the piece's start orientation, turning slowly about z.
         let q0 =
             nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0);
-        for k in 0..400 {
-            let t = k as f64 * 0.005;
+        let reading = |t: f64| {
             let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.02 * t) * q0;
-            let msg = format!(
+            format!(
                 r#"{{"t":{t},"q":[{},{},{},{}],"p":[0.1,0.9,0.4]}}"#,
                 q.i, q.j, q.k, q.w
-            );
-            let _ = tx.send_to(msg.as_bytes(), dest);
-            if k % 100 == 50 {
-                let _ = tx.send_to(b"{\"t\":1,\"q\":[0,0,0,7]}", dest);
-                let _ = tx.send_to(b"not json at all", dest);
-            }
+            )
+        };
+        let start = Instant::now();
+        let mut delivered = 0;
+        while delivered < 5 && start.elapsed() < Duration::from_secs(30) {
+            let ok = tx.send(reading(0.0).as_bytes()).is_ok();
+            delivered = if ok { delivered + 1 } else { 0 };
             std::thread::sleep(Duration::from_millis(5));
         }
-        // Then the camera goes silent: the rest of the run holds the last goal.
+        let _ = tx.send(b"{\"t\":1,\"q\":[0,0,0,7]}");
+        let _ = tx.send(b"not json at all");
+        for k in 0..400 {
+            let _ = tx.send(reading(k as f64 * 0.005).as_bytes());
+            // Early in the run (a lockstep run lasts ≥ 0.25 s of wall time: 25 000 loopback
+            // round trips), the camera drops out for 5× the hand timeout: the goal is held.
+            let pause = if k == 5 { 100 } else { 5 };
+            std::thread::sleep(Duration::from_millis(pause));
+        }
+        // Then the camera goes silent: the rest of the run (if any) holds the last goal.
     });
     let out = Command::new(BIN)
         .args(["robot", "run", "--sim", "--lockstep", "--model"])
         .arg(&model)
-        .args(["--theta", "0.02,0.5,1.3", "--hand"])
+        .args([
+            "--theta",
+            "0.02,0.5,1.3",
+            "--hand-timeout",
+            "0.02",
+            "--hand",
+        ])
         .arg(format!("udp:127.0.0.1:{port}"))
         .arg("-o")
         .arg(tmp.path().join("traj.csv"))
