@@ -1,6 +1,7 @@
 //! `copaint dmp learn|rollout|check`: learn a Cartesian DMP from a demonstration CSV into a
 //! JSON model, and roll a model out to a trajectory CSV (optionally driven by a hand trace).
 
+use crate::hand::CsvHand;
 use anyhow::{anyhow, bail, Context};
 use dmps::{CartesianDmp, Demonstration, DmpError, DmpSettings, Fit, LearnSettings, Theta};
 use nalgebra::UnitQuaternion;
@@ -131,32 +132,6 @@ fn located(path: &Path, e: &DmpError) -> anyhow::Error {
     }
 }
 
-/// Reads a hand orientation trace (`t,qx,qy,qz,qw`): strictly increasing time, unit
-/// quaternions (validated by `dmps`), errors naming the file, line and column.
-fn read_hand_orientations(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<UnitQuaternion<f64>>)> {
-    let traj = crate::trajcsv::read_trajectory(path)?;
-    let quat = traj.quat.ok_or_else(|| {
-        anyhow!(
-            "{}:1: a hand trace needs the columns qx,qy,qz,qw",
-            path.display()
-        )
-    })?;
-    if let Some(k) = (1..traj.t.len()).find(|&k| traj.t[k] <= traj.t[k - 1]) {
-        let e = DmpError::NonIncreasingTime {
-            index: k,
-            previous: traj.t[k - 1],
-            value: traj.t[k],
-        };
-        return Err(located(path, &e));
-    }
-    let q = quat
-        .into_iter()
-        .enumerate()
-        .map(|(k, q)| dmps::quat::from_xyzw(q, "q", k).map_err(|e| located(path, &e)))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    Ok((traj.t, q))
-}
-
 fn learn(demo_path: &Path, basis: usize, fit: Fit, out: &Path) -> anyhow::Result<()> {
     let demo = read_demonstration(demo_path)?;
     let learn = LearnSettings {
@@ -222,19 +197,15 @@ fn rollout(
     model
         .set_theta(theta)
         .map_err(|e| anyhow!("--theta: {e}"))?;
-    let hand = match hand {
-        Some(p) => read_hand_orientations(p)?,
-        None => (vec![0.0], vec![UnitQuaternion::identity()]),
-    };
-    let (hand_t, hand_q) = (&hand.0, &hand.1);
-    let q0 = hand_q[0];
+    // The robot commands' reader: strictly increasing time, unit quaternions, errors naming
+    // the file and line; a zero-order hold of the latest sample at or before t.
+    let mut hand = hand.map(CsvHand::read).transpose()?;
+    let q0 = hand
+        .as_ref()
+        .map_or_else(UnitQuaternion::identity, CsvHand::first);
     let dt = 1.0 / rate;
     let n = model.steps_to_end(dt)?;
-    // zero-order hold: the latest hand sample at or before t (times from the trace's first row)
-    let run = model.rollout(&q0, dt, n, |t| {
-        let k = hand_t.partition_point(|&th| th - hand_t[0] <= t + 1e-12);
-        hand_q[k.saturating_sub(1)]
-    })?;
+    let run = model.rollout(&q0, dt, n, |t| hand.as_mut().map_or(q0, |h| h.at(t).quat))?;
     let traj = crate::trajcsv::Trajectory {
         t: (0..=n).map(|k| k as f64 / rate).collect(),
         pos: Some(

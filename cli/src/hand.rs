@@ -130,7 +130,8 @@ impl CsvHand {
 
     /// The latest sample at or before `t` seconds after the trace's first time stamp.
     pub fn at(&mut self, t: f64) -> HandReading {
-        let t_abs = self.t[0] + t;
+        // A sample stamped at t counts as arrived at t despite rounding in k·dt.
+        let t_abs = self.t[0] + t + 1e-9;
         if self.cursor > 0 && self.t[self.cursor] > t_abs {
             self.cursor = 0;
         }
