@@ -55,9 +55,9 @@ impl Rbf {
 pub struct PsoSettings {
     /// Number of particles (default 20).
     pub particles: usize,
-    /// Maximum number of sweeps (default 300).
+    /// Maximum number of sweeps (default 100).
     pub max_iterations: usize,
-    /// Sweeps without improvement before stopping (default 30).
+    /// Sweeps without improvement before stopping (default 10).
     pub stall_iterations: usize,
     /// Improvement below which a sweep counts as stalled (default 1e−9).
     pub stall_tolerance: f64,
@@ -75,8 +75,8 @@ impl Default for PsoSettings {
     fn default() -> Self {
         PsoSettings {
             particles: 20,
-            max_iterations: 300,
-            stall_iterations: 30,
+            max_iterations: 100,
+            stall_iterations: 10,
             stall_tolerance: 1e-9,
             inertia: 0.5,
             cognitive: 0.5,
