@@ -275,13 +275,21 @@ impl<'a> Refitter<'a> {
             // overwritten, or an ill-conditioned Φ (small ε), can stall the interior point
             // method where a cold start converges. Last, with a stronger ridge λ = 1e-3 on β
             // (better conditioned; the preferences still hold up to their slacks).
-            for lambda in [self.params.lambda, self.params.lambda.max(1e-3)] {
+            let own = self.params.lambda;
+            let stronger = own.max(1e-3);
+            // The second attempt only if it is a different problem (λ below 1e-3).
+            let lambdas = if stronger > own {
+                &[own, stronger][..]
+            } else {
+                &[own][..]
+            };
+            for &lambda in lambdas {
                 let mut s = fresh(self.params.retry_max_iter, lambda, nz.clone(), true)?;
                 s.solve();
                 status = s.solution.status;
                 solved = accept(&s);
                 // The warm solver must keep the problem's own λ for later updates.
-                if lambda == self.params.lambda {
+                if lambda == own {
                     self.solver = Some(s);
                 } else if solved {
                     let beta_x = s.solution.x.clone();
