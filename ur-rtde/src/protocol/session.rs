@@ -301,22 +301,11 @@ impl ClientSession {
         }
     }
 
+    /// Every reply but a data package (handle_bytes reads those in place).
     fn handle_reply(&mut self, reply: Reply) -> Result<(), ProtocolError> {
-        match reply {
-            Reply::TextMessage(m) => {
-                self.events.push_back(Event::Text(m));
-                return Ok(());
-            }
-            Reply::DataPackage { recipe_id, payload } => {
-                let package = DataPackageRef {
-                    recipe_id,
-                    payload: &payload,
-                };
-                let state = data_state(self.outputs.as_ref(), package)?;
-                self.events.push_back(Event::Data(state));
-                return Ok(());
-            }
-            _ => {}
+        if let Reply::TextMessage(m) = reply {
+            self.events.push_back(Event::Text(m));
+            return Ok(());
         }
         let Some(pending) = self.pending.pop_front() else {
             return Err(ProtocolError::UnexpectedReply {

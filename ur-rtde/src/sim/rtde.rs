@@ -402,7 +402,9 @@ fn stream_out(
             if snap.tick < next_due {
                 continue;
             }
-            next_due = snap.tick + period;
+            // A client may ask for any frequency in (0, 500] Hz: a tiny one saturates the
+            // period, and the sum must not overflow (it would panic this thread).
+            next_due = snap.tick.saturating_add(period);
             // A recipe over the 16-bit size cannot be streamed (its name list is bounded,
             // so this does not happen); nothing malformed is ever sent.
             if o.encode(&snap, version, &mut buf).is_err() {
