@@ -2,7 +2,7 @@
 //! JSON model, and roll a model out to a trajectory CSV (optionally driven by a hand trace).
 
 use crate::hand::CsvHand;
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, bail};
 use dmps::{CartesianDmp, Demonstration, DmpError, DmpSettings, Fit, LearnSettings, Theta};
 use nalgebra::UnitQuaternion;
 use std::path::{Path, PathBuf};
@@ -154,8 +154,8 @@ fn learn(demo_path: &Path, basis: usize, fit: Fit, out: &Path) -> anyhow::Result
     Ok(())
 }
 
-/// Parses `--theta TAU,KS,KM`.
-fn parse_theta(s: &str) -> anyhow::Result<Theta> {
+/// Parses `--theta TAU,KS,KM` (also the `robot` commands' θ).
+pub(crate) fn parse_theta(s: &str) -> anyhow::Result<Theta> {
     let v = s
         .split(',')
         .map(|x| {
@@ -182,10 +182,7 @@ fn rollout(
     if !(rate.is_finite() && rate > 0.0) {
         bail!("--rate {rate}: must be a positive number of Hz");
     }
-    let text = std::fs::read_to_string(model_path)
-        .with_context(|| format!("reading {}", model_path.display()))?;
-    let mut model: CartesianDmp = serde_json::from_str(&text)
-        .map_err(|e| anyhow!("{}:{}: {e}", model_path.display(), e.line()))?;
+    let mut model = crate::runner::load_model(model_path)?;
     let theta = match theta {
         Some(s) => parse_theta(s)?,
         None => Theta {

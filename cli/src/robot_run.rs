@@ -50,18 +50,7 @@ pub struct RunArgs {
     pub json: bool,
 }
 
-/// Parses `TAU,KS,KM`.
-pub fn parse_theta(s: &str) -> anyhow::Result<Theta> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .map_err(|_| anyhow::anyhow!("θ component {x:?} is not a number"))
-        })
-        .collect::<anyhow::Result<_>>()?;
-    Theta::from_slice(&v).map_err(|e| anyhow::anyhow!("θ {s:?}: {e}"))
-}
+use crate::dmp_cmd::parse_theta;
 
 /// Runs `copaint robot run`.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {

@@ -10,7 +10,7 @@
 //! the first violation; a missed controller cycle is counted (deadline misses).
 
 use crate::hand::{CsvHand, HandStats, UdpHand};
-use crate::operator::{HandSample, VirtualOperator};
+use crate::operator::VirtualOperator;
 use anyhow::{bail, Context};
 use dmps::{CartesianDmp, Theta};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -96,17 +96,6 @@ pub struct RunRecord {
     /// The robot trajectory, decimated.
     #[serde(skip)]
     pub trajectory: Vec<TrajSample>,
-    /// Hand samples the camera saw (virtual operator or UDP positions).
-    #[serde(skip)]
-    pub hand_samples: Vec<HandSample>,
-}
-
-/// The flange pose of a robot state (`actual_TCP_pose`: position and rotation vector).
-pub fn pose_of(v: &[f64; 6]) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(v[0], v[1], v[2]),
-        UnitQuaternion::from_scaled_axis(Vector3::new(v[3], v[4], v[5])),
-    )
 }
 
 /// The pose of a DMP state.
@@ -232,9 +221,10 @@ pub fn execute(
     let mut actual = ctrl
         .last_state()
         .and_then(|s| s.actual_tcp_pose)
-        .map(|v| pose_of(&v))
+        .map(|v| kinematics::vector_to_pose(&v))
         .context("the robot's state has no actual_TCP_pose")?;
     let mut hand_q = *q0_hand;
+    let record_every = opts.record_every.max(1);
     let mut record = RunRecord {
         theta: theta_out,
         duration_s,
@@ -247,8 +237,7 @@ pub fn execute(
         peak_joint_speed: 0.0,
         hand: None,
         wall_s: 0.0,
-        trajectory: Vec::with_capacity(n / opts.record_every.max(1) + 2),
-        hand_samples: Vec::new(),
+        trajectory: Vec::with_capacity(n / record_every + 2),
     };
     let mut next_look = 0.0;
     for k in 0..n {
@@ -257,18 +246,9 @@ pub fn execute(
         match &mut hand {
             HandInput::Csv(h) => hand_q = h.at(t).quat,
             HandInput::Udp(h) => {
-                let (reading, _fresh) = h.poll(Instant::now());
-                if let Some(r) = reading {
-                    // Stale data holds the last valid orientation: the last goal.
+                // Stale data holds the last valid orientation: the last goal.
+                if let (Some(r), _fresh) = h.poll(Instant::now()) {
                     hand_q = r.quat;
-                    if let (Some(p), true) = (r.pos, t >= next_look) {
-                        record.hand_samples.push(HandSample {
-                            t,
-                            pos: p,
-                            quat: r.quat,
-                        });
-                        next_look += 1.0 / 30.0;
-                    }
                 }
             }
             HandInput::Virtual(op) => {
@@ -279,13 +259,13 @@ pub fn execute(
             }
         }
         // 2. The DMP (or the held start pose).
-        let target_pose = if opts.hold_s.is_some() {
-            dmp_pose(&state.position, &state.orientation)
-        } else {
-            let rep = m.step(&mut state, &hand_q, dt)?;
+        if opts.hold_s.is_none() {
+            let rep = m
+                .step(&mut state, &hand_q, dt)
+                .with_context(|| format!("cycle {k}, t = {t:.3} s: DMP step"))?;
             record.saturated_steps += usize::from(rep.saturation.any());
-            dmp_pose(&state.position, &state.orientation)
-        };
+        }
+        let target_pose = dmp_pose(&state.position, &state.orientation);
         // 3. IK and the speed check.
         let q = match kinematics::ik_nearest(&target_pose, &q_prev, &opts.limits) {
             Ok(q) => q,
@@ -310,13 +290,15 @@ pub fn execute(
             break;
         }
         // 4. Stream the target; the robot's next state comes back.
-        let s = ctrl.step_servo_j(&q, &opts.servo)?;
+        let s = ctrl
+            .step_servo_j(&q, &opts.servo)
+            .with_context(|| format!("cycle {k}, t = {t:.3} s: servo_j"))?;
         if let Some(v) = s.actual_tcp_pose {
-            actual = pose_of(&v);
+            actual = kinematics::vector_to_pose(&v);
         }
         q_prev = q;
         record.cycles += 1;
-        if k % opts.record_every.max(1) == 0 {
+        if k % record_every == 0 {
             let a = actual.translation.vector;
             let aq = actual.rotation;
             record.trajectory.push(TrajSample {
@@ -345,9 +327,6 @@ pub fn execute(
     record.max_gap_s = stats.max_gap_s;
     if let HandInput::Udp(h) = &hand {
         record.hand = Some(h.stats());
-    }
-    if let HandInput::Virtual(op) = &hand {
-        record.hand_samples = op.samples().to_vec();
     }
     record.wall_s = wall.elapsed().as_secs_f64();
     if record.cycles == 0 && n > 0 && record.infeasible.is_none() {
