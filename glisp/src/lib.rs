@@ -7,6 +7,7 @@
 )]
 
 mod acquisition;
+mod active_set;
 mod bounds;
 mod error;
 mod lhs;
@@ -24,4 +25,4 @@ pub use optimizer::{
     Answer, Comparison, Glisp, GlispState, Phase, Preference, Query, Sample, Step, FORMAT_VERSION,
 };
 pub use recalibration::{alpha_grid, Recalibration};
-pub use settings::{PsoSettings, Rbf, Settings};
+pub use settings::{PsoSettings, QpSolver, Rbf, Settings};

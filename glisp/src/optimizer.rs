@@ -5,7 +5,7 @@ use crate::lhs::maximin_design;
 use crate::qp::{fit_weights, Pair, QpParams};
 use crate::recalibration::{recalibrate, Recalibration};
 use crate::surrogate::{dist2, rbf_matrix, values_at_centres, Surrogate};
-use crate::{pso, Bounds, GlispError, Settings};
+use crate::{pso, Bounds, GlispError, QpSolver, Settings};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -367,6 +367,7 @@ impl Glisp {
             max_iter: s.qp_max_iter,
             retry_max_iter: s.qp_max_iter.saturating_mul(10),
             epsilon,
+            active_set: s.qp_solver == QpSolver::ActiveSet,
         }
     }
 

@@ -8,6 +8,7 @@
 //! with `Ĵ(θ_i) = Σ_k β_k Φ_ik`, `Φ_ik = φ(ε‖θ_i − θ_k‖)`, `c_h = 1`, or `best_pair_weight`
 //! for pairs containing the current best.
 
+use crate::active_set::{Dual, State};
 use crate::optimizer::Preference;
 use crate::GlispError;
 use clarabel::algebra::CscMatrix;
@@ -18,6 +19,9 @@ use faer::Mat;
 
 /// Iterative refinement steps per KKT solve on the first attempt (clarabel's default is 10).
 const FAST_REFINEMENT_STEPS: u32 = 1;
+
+/// Relative tolerance of [`Pair::predicted`].
+const PREDICTION_TOL: f64 = 1e-6;
 
 /// One answered comparison in sample indices: `first` compared with `second`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,11 +41,14 @@ impl Pair {
         }
     }
 
-    /// Whether surrogate values `f` (indexed by sample) reproduce this answer with margin `σ`.
+    /// Whether surrogate values `f` (indexed by sample) reproduce this answer with margin `σ`,
+    /// up to the QP's accuracy (`PREDICTION_TOL` relative to `σ`): a refit that puts the pair
+    /// exactly on its margin predicts it, whichever way rounding falls.
     pub(crate) fn predicted(&self, f: &[f64], sigma: f64) -> bool {
+        let tol = PREDICTION_TOL * sigma;
         match self.ordered() {
-            Some((b, w)) => f[b] <= f[w] - sigma,
-            None => (f[self.first] - f[self.second]).abs() <= sigma,
+            Some((b, w)) => f[b] - f[w] <= -sigma + tol,
+            None => (f[self.first] - f[self.second]).abs() <= sigma + tol,
         }
     }
 }
@@ -57,6 +64,8 @@ pub(crate) struct QpParams {
     pub retry_max_iter: u32,
     /// Only reported in errors.
     pub epsilon: f64,
+    /// Try the certified active-set solver (`active_set`) before clarabel.
+    pub active_set: bool,
 }
 
 /// Solution of the QP: weights and one slack per answer.
@@ -79,6 +88,8 @@ struct Problem {
     colptr: Vec<usize>,
     rowval: Vec<usize>,
     q: Vec<f64>,
+    /// Factor of the objective (`1/λ`, or 1 for `λ = 0`).
+    scale: f64,
 }
 
 impl Problem {
@@ -104,13 +115,18 @@ impl Problem {
             r += k;
             colptr.push(rowval.len());
         }
+        // The objective is scaled by 1/λ: the optimum is often ½λ‖β‖² ≈ 1e−9 (no slack
+        // needed), below clarabel's absolute gap tolerance 1e−8, where it would stop at any
+        // feasible β instead of the minimum-norm one.
+        let scale = if p.lambda > 0.0 { 1.0 / p.lambda } else { 1.0 };
         let mut q = vec![0.0; n + m];
         for (h, pr) in pairs.iter().enumerate() {
-            q[n + h] = if pr.first == best || pr.second == best {
+            let c = if pr.first == best || pr.second == best {
                 p.best_pair_weight
             } else {
                 1.0
             };
+            q[n + h] = c * scale;
         }
         Problem {
             n,
@@ -119,6 +135,7 @@ impl Problem {
             colptr,
             rowval,
             q,
+            scale,
         }
     }
 
@@ -166,7 +183,7 @@ impl Problem {
     fn p_matrix(&self, lambda: f64) -> CscMatrix<f64> {
         let nv = self.n + self.m;
         let (pi, pv): (Vec<usize>, Vec<f64>) = if lambda > 0.0 {
-            ((0..self.n).collect(), vec![lambda; self.n])
+            ((0..self.n).collect(), vec![lambda * self.scale; self.n])
         } else {
             (Vec::new(), Vec::new())
         };
@@ -179,8 +196,14 @@ impl Problem {
 pub(crate) struct Refitter<'a> {
     problem: Problem,
     pairs: &'a [Pair],
+    best: usize,
     params: QpParams,
     solver: Option<DefaultSolver<f64>>,
+    /// The dual of the last `ε` (its bits) and the states of its full problem.
+    dual: Option<(u64, Option<Dual>, Vec<State>)>,
+    /// Problems the active-set solver certified / left to clarabel.
+    pub(crate) certified: usize,
+    pub(crate) fallbacks: usize,
 }
 
 impl<'a> Refitter<'a> {
@@ -188,9 +211,62 @@ impl<'a> Refitter<'a> {
         Refitter {
             problem: Problem::new(n, pairs, best, params),
             pairs,
+            best,
             params: *params,
             solver: None,
+            dual: None,
+            certified: 0,
+            fallbacks: 0,
         }
+    }
+
+    /// The certified active-set solution, if the solver settles (`None`: clarabel's turn).
+    /// The full problem of each `ε` starts cold; its leave-one-out refits start from its
+    /// states, so the result does not depend on the order of the solves.
+    fn active_set(
+        &mut self,
+        phi: &Mat<f64>,
+        epsilon: f64,
+        leave_out: Option<usize>,
+    ) -> Option<QpSolution> {
+        let stale = self
+            .dual
+            .as_ref()
+            .is_none_or(|(bits, _, _)| *bits != epsilon.to_bits());
+        let mut full = None;
+        if stale {
+            let p = &self.params;
+            let dual = Dual::new(
+                phi,
+                self.pairs,
+                self.best,
+                p.lambda,
+                p.sigma,
+                p.best_pair_weight,
+            );
+            let (states, sol) = match &dual {
+                Some(d) => {
+                    let sol = d.solve(None, &d.cold_states());
+                    let states = sol
+                        .as_ref()
+                        .map_or_else(|| d.cold_states(), |s| s.states.clone());
+                    (states, sol)
+                }
+                None => (Vec::new(), None),
+            };
+            full = Some(sol);
+            self.dual = Some((epsilon.to_bits(), dual, states));
+        }
+        let (_, dual, states) = self.dual.as_ref()?;
+        let dual = dual.as_ref()?;
+        let sol = match (leave_out, full) {
+            (None, Some(sol)) => sol,
+            _ => dual.solve(leave_out, states),
+        }?;
+        Some(QpSolution {
+            beta: sol.beta,
+            slack: sol.slack,
+        })
     }
 
     /// Solves for `Φ` (of `ε`), leaving out sample `leave_out` if given (its `β` is 0).
@@ -215,6 +291,14 @@ impl<'a> Refitter<'a> {
                 slack: Vec::new(),
             });
         }
+        if self.params.active_set {
+            if let Some(sol) = self.active_set(phi, epsilon, leave_out) {
+                self.certified += 1;
+                return Ok(sol);
+            }
+            self.fallbacks += 1;
+        }
+        let pr = &self.problem;
         let (nz, b) = pr.values(phi, self.pairs, self.params.sigma, leave_out);
         let setup_err = |source| GlispError::QpSetup {
             samples: n,
@@ -374,6 +458,7 @@ mod tests {
             max_iter: 100,
             retry_max_iter: 1000,
             epsilon: 1.0,
+            active_set: false,
         }
     }
 

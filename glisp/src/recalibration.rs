@@ -190,6 +190,7 @@ mod tests {
             max_iter: 100,
             retry_max_iter: 1000,
             epsilon: 1.0,
+            active_set: true,
         }
     }
 
@@ -241,6 +242,34 @@ mod tests {
             assert_eq!(r, one, "{t} threads");
         }
         assert!(one.errors.iter().all(|&e| e < usize::MAX));
+    }
+
+    #[test]
+    fn active_set_and_clarabel_score_alike() {
+        let (xs, pairs, best) = problem();
+        let exact = recalibrate(&xs, &pairs, best, 1.0, Rbf::InverseQuadratic, &qp(), 1).unwrap();
+        let ipm = QpParams {
+            active_set: false,
+            ..qp()
+        };
+        let theirs = recalibrate(&xs, &pairs, best, 1.0, Rbf::InverseQuadratic, &ipm, 1).unwrap();
+        assert_eq!(exact, theirs);
+        // Every refit was certified (none left to clarabel).
+        let mut refit = Refitter::new(xs.len(), &pairs, best, &qp());
+        for eps in alpha_grid() {
+            loo_errors_with(
+                &mut refit,
+                &xs,
+                &pairs,
+                best,
+                eps,
+                Rbf::InverseQuadratic,
+                qp().sigma,
+            )
+            .unwrap();
+        }
+        assert_eq!(refit.fallbacks, 0);
+        assert_eq!(refit.certified, 10 * (xs.len() - 1));
     }
 
     #[test]

@@ -37,6 +37,28 @@ impl Rbf {
     }
 }
 
+/// How the QP for `β` is solved.
+///
+/// Both give the QP's unique optimum (it is strongly convex in `β`); they differ in speed.
+///
+/// # Examples
+/// ```
+/// assert_eq!(glis::Settings::default().qp_solver, glis::QpSolver::ActiveSet);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum QpSolver {
+    /// The default: an exact active-set method on the QP's dual, whose result is accepted
+    /// only if it meets the QP's optimality conditions within 1e−8 (relative to the surrogate
+    /// values); clarabel solves every problem it does not certify (ill-conditioned `Φ` of a
+    /// small `ε`, `λ = 0`). Leave-one-out refits start from the full problem's active set.
+    #[default]
+    ActiveSet,
+    /// Every QP by clarabel's interior-point method.
+    Clarabel,
+}
+
 /// Particle swarm settings for minimising the acquisition (scaled units).
 ///
 /// The search stops after `max_iterations` sweeps, or earlier when the swarm's best value
@@ -136,6 +158,8 @@ pub struct Settings {
     /// Threads that score the ten ε candidates of a recalibration; 0 (the default) means the
     /// machine's available parallelism. The result does not depend on it.
     pub threads: usize,
+    /// How the QP is solved (default: certified active set, clarabel for the rest).
+    pub qp_solver: QpSolver,
 }
 
 impl Default for Settings {
@@ -158,6 +182,7 @@ impl Default for Settings {
             linear: None,
             pso: PsoSettings::default(),
             threads: 0,
+            qp_solver: QpSolver::ActiveSet,
         }
     }
 }

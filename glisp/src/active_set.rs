@@ -1,0 +1,670 @@
+//! An exact active-set solver of the GLISp QP through its dual, certified by the primal
+//! optimality conditions; clarabel solves whatever it cannot certify (see `qp::Refitter`).
+//!
+//! With `d_h` the row `Φ_b − Φ_w` of a strict answer (`b` better than `w`) or `Φ_i − Φ_j` of an
+//! "as good" one, stationarity of the QP gives `β = −Σ_h v_h d_h` with one dual variable per
+//! answer (scaled by `1/λ`): `0 ≤ v_h ≤ c_h/λ` for a strict answer, `|v_h| ≤ c_h/λ` for an
+//! "as good" one (only one of its two sides can be tight since `σ > 0`). Every answer is in
+//! one of three states:
+//!
+//! | state | `v_h` | `y_h = d_h·β` |
+//! |---|---|---|
+//! | `Zero` | 0 | strict `≤ −σ`, as good `∈ [−σ, σ]` |
+//! | `Tight(a)` | `a·v_h ∈ [0, c_h/λ]` | strict `= −σ`, as good `= a·σ` |
+//! | `Sat(a)` | `a·c_h/λ` | strict `≥ −σ`, as good `a·y_h ≥ σ` (slack `> 0`) |
+//!
+//! The solver is the classical primal active-set method on the dual (a box-constrained,
+//! piecewise quadratic problem with the Gram matrix `G = D Dᵀ`): on the current face the
+//! free (`Tight`) `v` solve `G_TT v_T = −τ_T − G_TF v_F`; the step towards that minimiser stops
+//! where a free answer reaches the end of its piece (it is fixed there); at the minimiser, the
+//! fixed answer whose multiplier has the wrong sign by most is released. The dual objective
+//! never increases, so it ends (within `4·answers + 20` steps, or clarabel takes over).
+//!
+//! The result is accepted only if `β` recomputed from `v`, and `y = D β` recomputed from `β`,
+//! meet every condition of the table within a tolerance: then it is the QP's optimum (unique:
+//! the QP is strongly convex in `β`, and the slacks follow from `β`). The leave-one-out refits of a recalibration start from the states of the full
+//! problem, which they mostly share, so most take one step.
+
+use crate::qp::Pair;
+use faer::{Mat, Side};
+
+/// The state of one answer's dual variable (table in the module documentation); `i8` is the
+/// side `a = ±1` (always `+1` for a strict answer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum State {
+    Zero,
+    Tight(i8),
+    Sat(i8),
+}
+
+/// Active-set steps before giving up (then clarabel solves the problem): each step fixes or
+/// releases one answer.
+fn max_steps(answers: usize) -> usize {
+    4 * answers + 20
+}
+/// Tolerance of the state changes, relative to the scale of `y`.
+const STEP_TOL: f64 = 1e-11;
+/// Tolerance of the certificate, relative to the scale of `y`.
+const CERT_TOL: f64 = 1e-8;
+
+/// The dual of one QP (one `Φ`, one set of answers), for the full problem and every
+/// leave-one-out refit.
+pub(crate) struct Dual {
+    n: usize,
+    /// `d_h` as rows (`answers × n`).
+    d: Mat<f64>,
+    /// `G = D Dᵀ`.
+    g: Mat<f64>,
+    same: Vec<bool>,
+    /// `c_h / λ`.
+    cap: Vec<f64>,
+    sigma: f64,
+    /// Sample indices of each answer (to drop the answers of a left-out sample).
+    members: Vec<(usize, usize)>,
+}
+
+/// A certified solution.
+#[derive(Debug, Clone)]
+pub(crate) struct DualSolution {
+    /// `β` (the left-out sample's weight is 0).
+    pub beta: Vec<f64>,
+    /// Slack of every answer (0 for dropped ones).
+    pub slack: Vec<f64>,
+    /// State of every answer (`Zero` for dropped ones).
+    pub states: Vec<State>,
+    /// Active-set steps taken.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub steps: usize,
+}
+
+impl Dual {
+    /// The dual of the QP for `Φ` (`n × n`) and `pairs`; `None` if `λ ≤ 0` (no dual scaling:
+    /// clarabel solves the linear program).
+    pub(crate) fn new(
+        phi: &Mat<f64>,
+        pairs: &[Pair],
+        best: usize,
+        lambda: f64,
+        sigma: f64,
+        best_pair_weight: f64,
+    ) -> Option<Self> {
+        if !(lambda > 0.0 && lambda.is_finite() && sigma > 0.0 && sigma.is_finite()) {
+            return None;
+        }
+        let n = phi.nrows();
+        let m = pairs.len();
+        let mut d = Mat::<f64>::zeros(m, n);
+        let mut same = Vec::with_capacity(m);
+        let mut cap = Vec::with_capacity(m);
+        let mut members = Vec::with_capacity(m);
+        for (h, p) in pairs.iter().enumerate() {
+            let (i, j) = p.ordered().unwrap_or((p.first, p.second));
+            for k in 0..n {
+                d[(h, k)] = phi[(i, k)] - phi[(j, k)];
+            }
+            same.push(p.ordered().is_none());
+            let c = if p.first == best || p.second == best {
+                best_pair_weight
+            } else {
+                1.0
+            };
+            cap.push(c / lambda);
+            members.push((p.first, p.second));
+        }
+        let g = &d * d.transpose();
+        Some(Dual {
+            n,
+            d,
+            g,
+            same,
+            cap,
+            sigma,
+            members,
+        })
+    }
+
+    /// Target of a tight answer: `y_h = τ_h`.
+    fn target(&self, h: usize, a: i8) -> f64 {
+        if self.same[h] {
+            f64::from(a) * self.sigma
+        } else {
+            -self.sigma
+        }
+    }
+
+    /// The starting guess without a warm start: every strict answer tight, every "as good"
+    /// one inactive (the interpolating surrogate the small `λ` asks for).
+    pub(crate) fn cold_states(&self) -> Vec<State> {
+        self.same
+            .iter()
+            .map(|&s| if s { State::Zero } else { State::Tight(1) })
+            .collect()
+    }
+
+    /// Solves the QP, leaving out sample `leave_out` (its weight is 0 and its answers are
+    /// dropped), from the states `start` (one per answer). `None` if the steps do not settle
+    /// or the result fails its certificate.
+    pub(crate) fn solve(&self, leave_out: Option<usize>, start: &[State]) -> Option<DualSolution> {
+        let m = self.same.len();
+        let keep: Vec<usize> = (0..m)
+            .filter(|&h| leave_out.is_none_or(|k| self.members[h].0 != k && self.members[h].1 != k))
+            .collect();
+        let r = keep.len();
+        // Gram matrix of the kept answers without column `k`: G − d_k d_kᵀ.
+        let mut g = Mat::<f64>::zeros(r, r);
+        for (a, &ha) in keep.iter().enumerate() {
+            for (b, &hb) in keep.iter().enumerate() {
+                let drop = leave_out.map_or(0.0, |k| self.d[(ha, k)] * self.d[(hb, k)]);
+                g[(a, b)] = self.g[(ha, hb)] - drop;
+            }
+        }
+        let mut states: Vec<State> = keep.iter().map(|&h| start[h]).collect();
+        // A feasible start: fixed answers at their bound, free ones at 0 (the end of their
+        // piece of the dual objective).
+        let mut v: Vec<f64> = states
+            .iter()
+            .zip(&keep)
+            .map(|(st, &h)| match *st {
+                State::Sat(s) => f64::from(s) * self.cap[h],
+                _ => 0.0,
+            })
+            .collect();
+        let mut target = vec![0.0; r];
+        let mut steps = 0;
+        let settled = loop {
+            if steps == max_steps(r) {
+                break false;
+            }
+            steps += 1;
+            // Minimiser on the current face, and the step towards it.
+            self.face_minimiser(&keep, leave_out, &g, &states, &mut target)?;
+            let mut alpha = 1.0;
+            let mut blocking = None;
+            for a in 0..r {
+                let State::Tight(side) = states[a] else {
+                    continue;
+                };
+                let (lo, hi) = self.piece(keep[a], side);
+                let p = target[a] - v[a];
+                let room = if p < 0.0 {
+                    (lo - v[a]) / p
+                } else if p > 0.0 {
+                    (hi - v[a]) / p
+                } else {
+                    f64::INFINITY
+                };
+                if room < alpha {
+                    alpha = room.max(0.0);
+                    blocking = Some((a, if p < 0.0 { lo } else { hi }));
+                }
+            }
+            for a in 0..r {
+                if matches!(states[a], State::Tight(_)) {
+                    v[a] += alpha * (target[a] - v[a]);
+                }
+            }
+            if let Some((a, bound)) = blocking {
+                // A free answer reached the end of its piece: fix it there.
+                v[a] = bound;
+                states[a] = if bound == 0.0 {
+                    State::Zero
+                } else {
+                    State::Sat(if bound > 0.0 { 1 } else { -1 })
+                };
+                continue;
+            }
+            // At the face's minimiser: release the fixed answer whose multiplier is most
+            // wrong, if any; otherwise v is optimal.
+            // y = D β with β = −Dᵀ v, not −G v: the error of an ill-conditioned solve lies
+            // along the directions D maps to nearly nothing.
+            let (_, y) = self.primal(leave_out, &keep, &v);
+            let scale = self.sigma + y.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+            let mut worst: Option<(usize, f64, i8)> = None;
+            for a in 0..r {
+                if let Some((excess, side)) = self.violation(keep[a], states[a], y[a]) {
+                    if excess > STEP_TOL * scale && worst.is_none_or(|(_, e, _)| excess > e) {
+                        worst = Some((a, excess, side));
+                    }
+                }
+            }
+            match worst {
+                Some((a, _, side)) => states[a] = State::Tight(side),
+                None => break true,
+            }
+        };
+        if !settled {
+            return None;
+        }
+        self.certify(leave_out, &keep, &states, &v, steps)
+    }
+
+    /// The interval of `v_h` on the piece `side` of a free answer.
+    fn piece(&self, h: usize, side: i8) -> (f64, f64) {
+        if side > 0 {
+            (0.0, self.cap[h])
+        } else {
+            (-self.cap[h], 0.0)
+        }
+    }
+
+    /// `v` minimising the dual objective with the fixed answers (`Zero`, `Sat`) at their
+    /// bound and the free (`Tight`) ones on their piece: `G_TT v_T = −τ_T − G_TF v_F`.
+    fn face_minimiser(
+        &self,
+        keep: &[usize],
+        leave_out: Option<usize>,
+        g: &Mat<f64>,
+        states: &[State],
+        v: &mut [f64],
+    ) -> Option<()> {
+        let mut tight = Vec::with_capacity(keep.len());
+        for (a, st) in states.iter().enumerate() {
+            v[a] = match *st {
+                State::Zero => 0.0,
+                State::Sat(s) => f64::from(s) * self.cap[keep[a]],
+                State::Tight(_) => {
+                    tight.push(a);
+                    0.0
+                }
+            };
+        }
+        if tight.is_empty() {
+            return Some(());
+        }
+        let t = tight.len();
+        let mut gtt = Mat::<f64>::zeros(t, t);
+        let mut rhs = Mat::<f64>::zeros(t, 1);
+        let mut tau = Mat::<f64>::zeros(t, 1);
+        for (i, &a) in tight.iter().enumerate() {
+            for (j, &b) in tight.iter().enumerate() {
+                gtt[(i, j)] = g[(a, b)];
+            }
+            let State::Tight(side) = states[a] else {
+                continue;
+            };
+            tau[(i, 0)] = self.target(keep[a], side);
+            let fixed: f64 = (0..keep.len()).map(|b| g[(a, b)] * v[b]).sum();
+            rhs[(i, 0)] = -tau[(i, 0)] - fixed;
+        }
+        let sol = match gtt.llt(Side::Lower) {
+            Ok(llt) => faer::linalg::solvers::Solve::solve(&llt, &rhs),
+            // G_TT = D_T D_Tᵀ is numerically singular: solve through the QR factors of D_Tᵀ
+            // (the conditioning of D_T, not its square).
+            Err(_) => self.face_by_qr(keep, leave_out, &tight, v, &tau)?,
+        };
+        for (i, &a) in tight.iter().enumerate() {
+            let x = sol[(i, 0)];
+            if !x.is_finite() {
+                return None;
+            }
+            v[a] = x;
+        }
+        Some(())
+    }
+
+    /// The face minimiser from `D_Tᵀ = Q R`: `D_T β = τ_T` with `β = β_F − D_Tᵀ v_T` gives
+    /// `R v_T = Qᵀ β_F − R⁻ᵀ τ_T`, `β_F = −Σ_fixed v_h d_h`.
+    fn face_by_qr(
+        &self,
+        keep: &[usize],
+        leave_out: Option<usize>,
+        tight: &[usize],
+        v: &[f64],
+        tau: &Mat<f64>,
+    ) -> Option<Mat<f64>> {
+        let t = tight.len();
+        if t > self.n {
+            return None;
+        }
+        let mut dt = Mat::<f64>::zeros(self.n, t);
+        for (i, &a) in tight.iter().enumerate() {
+            for k in 0..self.n {
+                if leave_out != Some(k) {
+                    dt[(k, i)] = self.d[(keep[a], k)];
+                }
+            }
+        }
+        let (beta_f, _) = self.primal(leave_out, keep, v);
+        let qr = dt.qr();
+        let q = qr.compute_thin_Q();
+        let r = qr.thin_R().to_owned();
+        if (0..t).any(|i| r[(i, i)] == 0.0) {
+            return None;
+        }
+        let mut z = tau.clone();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            r.transpose(),
+            z.as_mut(),
+            faer::Par::Seq,
+        );
+        let bf = faer::col::ColRef::from_slice(&beta_f);
+        let qtb = q.transpose() * bf;
+        let mut w = Mat::<f64>::zeros(t, 1);
+        for i in 0..t {
+            w[(i, 0)] = qtb[i] - z[(i, 0)];
+        }
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            r.as_ref(),
+            w.as_mut(),
+            faer::Par::Seq,
+        );
+        Some(w)
+    }
+
+    /// `β = −Σ v_h d_h` (the left-out sample's weight 0) and `y = D β` of the kept answers.
+    fn primal(&self, leave_out: Option<usize>, keep: &[usize], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let mut beta = vec![0.0; self.n];
+        for (a, &h) in keep.iter().enumerate() {
+            if v[a] != 0.0 {
+                for (k, bk) in beta.iter_mut().enumerate() {
+                    *bk -= v[a] * self.d[(h, k)];
+                }
+            }
+        }
+        if let Some(k) = leave_out {
+            beta[k] = 0.0;
+        }
+        let y = keep
+            .iter()
+            .map(|&h| (0..self.n).map(|k| self.d[(h, k)] * beta[k]).sum())
+            .collect();
+        (beta, y)
+    }
+
+    /// For a fixed answer whose condition fails at `y`: by how much, and the side it is
+    /// released on (its multiplier has the wrong sign: moving `v_h` off its bound lowers the
+    /// dual objective).
+    fn violation(&self, h: usize, st: State, y: f64) -> Option<(f64, i8)> {
+        let sigma = self.sigma;
+        match st {
+            State::Tight(_) => None,
+            State::Zero if self.same[h] => {
+                if y > sigma {
+                    Some((y - sigma, 1))
+                } else if y < -sigma {
+                    Some((-sigma - y, -1))
+                } else {
+                    None
+                }
+            }
+            State::Zero => (y > -sigma).then_some((y + sigma, 1)),
+            State::Sat(a) => {
+                // Saturated means a slack: a·(y − τ) ≥ 0.
+                let excess = -f64::from(a) * (y - self.target(h, a));
+                (excess > 0.0).then_some((excess, a))
+            }
+        }
+    }
+
+    /// Recomputes `β` and `y = Dβ` from `v` and checks every condition of the table.
+    fn certify(
+        &self,
+        leave_out: Option<usize>,
+        keep: &[usize],
+        states: &[State],
+        v: &[f64],
+        steps: usize,
+    ) -> Option<DualSolution> {
+        let (beta, y) = self.primal(leave_out, keep, v);
+        let scale = self.sigma + y.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        let tol = CERT_TOL * scale;
+        let m = self.same.len();
+        let mut slack = vec![0.0; m];
+        let mut all = vec![State::Zero; m];
+        for (a, &h) in keep.iter().enumerate() {
+            let sigma = self.sigma;
+            let ok = match states[a] {
+                State::Zero if self.same[h] => y[a].abs() <= sigma + tol,
+                State::Zero => y[a] <= -sigma + tol,
+                State::Tight(s) => {
+                    let w = f64::from(s) * v[a];
+                    (y[a] - self.target(h, s)).abs() <= tol && w >= 0.0 && w <= self.cap[h]
+                }
+                State::Sat(s) => {
+                    let excess = f64::from(s) * (y[a] - self.target(h, s));
+                    slack[h] = excess.max(0.0);
+                    excess >= -tol
+                }
+            };
+            if !ok || !beta.iter().all(|b| b.is_finite()) {
+                return None;
+            }
+            all[h] = states[a];
+        }
+        Some(DualSolution {
+            beta,
+            slack,
+            states: all,
+            steps,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimizer::Preference;
+    use crate::qp::{protocol_pairs, QpParams, Refitter};
+    use crate::surrogate::rbf_matrix;
+    use crate::Rbf;
+    use proptest::prelude::*;
+
+    fn clarabel(phi: &Mat<f64>, pairs: &[Pair], best: usize, k: Option<usize>) -> Vec<f64> {
+        let p = QpParams {
+            lambda: 1e-6,
+            sigma: 0.05,
+            best_pair_weight: 10.0,
+            max_iter: 100,
+            retry_max_iter: 1000,
+            epsilon: 1.0,
+            active_set: false,
+        };
+        Refitter::new(phi.nrows(), pairs, best, &p)
+            .solve(phi, 1.0, k)
+            .unwrap()
+            .beta
+    }
+
+    fn values(phi: &Mat<f64>, beta: &[f64]) -> Vec<f64> {
+        crate::surrogate::values_at_centres(phi, beta)
+    }
+
+    /// `½λ‖β‖² + Σ c_h s_h` with the smallest slacks `β` needs (λ = 1e−6, σ = 0.05).
+    fn objective(phi: &Mat<f64>, pairs: &[Pair], best: usize, beta: &[f64]) -> f64 {
+        let f = values(phi, beta);
+        let ridge = 0.5e-6 * beta.iter().map(|b| b * b).sum::<f64>();
+        ridge
+            + pairs
+                .iter()
+                .map(|p| {
+                    let c = if p.first == best || p.second == best {
+                        10.0
+                    } else {
+                        1.0
+                    };
+                    let s = match p.ordered() {
+                        Some((b, w)) => f[b] - f[w] + 0.05,
+                        None => (f[p.first] - f[p.second]).abs() - 0.05,
+                    };
+                    c * s.max(0.0)
+                })
+                .sum::<f64>()
+    }
+
+    /// Answers on which primal-dual active-set steps (change every violated state at once)
+    /// cycle for ever; the one-change-per-step method settles.
+    #[test]
+    fn settles_where_simultaneous_changes_cycle() {
+        let xs = vec![
+            vec![-0.145_344_410_584_904_85, 0.520_236_493_694_771_2],
+            vec![-0.807_895_619_321_658_9, -0.742_513_076_117_511_8],
+            vec![-0.594_252_238_267_895, -0.908_649_211_332_219],
+            vec![0.847_512_043_249_513_9, 0.134_133_550_469_633_7],
+            vec![-0.879_278_068_986_458_3, -0.104_470_718_399_313_54],
+        ];
+        let pairs: Vec<Pair> = [
+            (1, 0, Preference::Worse),
+            (2, 0, Preference::Same),
+            (3, 0, Preference::Better),
+            (4, 3, Preference::Worse),
+        ]
+        .iter()
+        .map(|&(first, second, preference)| Pair {
+            first,
+            second,
+            preference,
+        })
+        .collect();
+        let phi = rbf_matrix(&xs, 1.759_318_941_391_883_7, Rbf::InverseQuadratic);
+        let dual = Dual::new(&phi, &pairs, 3, 1e-6, 0.05, 10.0).unwrap();
+        let sol = dual.solve(None, &dual.cold_states()).unwrap();
+        let f = values(&phi, &sol.beta);
+        assert!(
+            f[3] <= f[0] - 0.05 + 1e-9 && f[0] <= f[1] - 0.05 + 1e-9,
+            "{f:?}"
+        );
+        assert!(
+            f[3] <= f[4] - 0.05 + 1e-9 && (f[2] - f[0]).abs() <= 0.05 + 1e-9,
+            "{f:?}"
+        );
+        assert!(sol.slack.iter().all(|&s| s == 0.0));
+    }
+
+    /// Leave-one-out refits started from the full problem's states mostly take one step.
+    #[test]
+    fn warm_started_refits_take_few_steps() {
+        let xs: Vec<Vec<f64>> = (0..30)
+            .map(|i| {
+                let t = i as f64 * 0.618_033_988_749_895;
+                vec![(t.fract() * 2.0) - 1.0, ((t * 7.3).sin())]
+            })
+            .collect();
+        let (pairs, best) =
+            protocol_pairs(&xs, |x| (x[0] - 0.2).powi(2) + 2.0 * (x[1] + 0.1).powi(2));
+        let phi = rbf_matrix(&xs, 2.0, Rbf::InverseQuadratic);
+        let dual = Dual::new(&phi, &pairs, best, 1e-6, 1.0 / 30.0, 10.0).unwrap();
+        let cold = dual.solve(None, &dual.cold_states()).unwrap();
+        let mut steps: Vec<usize> = (0..xs.len())
+            .filter(|&k| k != best)
+            .map(|k| dual.solve(Some(k), &cold.states).unwrap().steps)
+            .collect();
+        steps.sort_unstable();
+        let median = steps[steps.len() / 2];
+        assert!(
+            median <= 2,
+            "median {median} steps, cold {}: {steps:?}",
+            cold.steps
+        );
+        // A cold start of the same refit takes more.
+        let k = (0..xs.len()).find(|&k| k != best).unwrap();
+        let warm = dual.solve(Some(k), &cold.states).unwrap();
+        let from_cold = dual.solve(Some(k), &dual.cold_states()).unwrap();
+        assert_eq!(warm.states, from_cold.states);
+    }
+
+    #[test]
+    fn non_positive_lambda_has_no_dual() {
+        let phi = rbf_matrix(&[vec![0.0], vec![1.0]], 1.0, Rbf::InverseQuadratic);
+        let pairs = [Pair {
+            first: 1,
+            second: 0,
+            preference: Preference::Better,
+        }];
+        assert!(Dual::new(&phi, &pairs, 1, 0.0, 0.1, 10.0).is_none());
+        assert!(Dual::new(&phi, &pairs, 1, f64::NAN, 0.1, 10.0).is_none());
+        assert!(Dual::new(&phi, &pairs, 1, 1e-6, 0.1, 10.0).is_some());
+    }
+
+    #[test]
+    fn contradictory_answers_saturate() {
+        // 1 better than 0 and 0 better than 1: one answer must take a slack.
+        let phi = rbf_matrix(&[vec![-1.0], vec![1.0]], 1.0, Rbf::InverseQuadratic);
+        let pairs = [
+            Pair {
+                first: 1,
+                second: 0,
+                preference: Preference::Better,
+            },
+            Pair {
+                first: 0,
+                second: 1,
+                preference: Preference::Better,
+            },
+        ];
+        let dual = Dual::new(&phi, &pairs, 1, 1e-6, 0.1, 10.0).unwrap();
+        let sol = dual.solve(None, &dual.cold_states()).unwrap();
+        assert!(sol.states.iter().any(|s| matches!(s, State::Sat(_))));
+        assert!(
+            sol.slack.iter().sum::<f64>() >= 0.2 - 1e-9,
+            "{:?}",
+            sol.slack
+        );
+    }
+
+    /// Random samples, answers from a random quadratic (with "as good" ones), random ε.
+    fn case() -> impl Strategy<Value = (Vec<Vec<f64>>, f64, u64)> {
+        (2usize..4, 3usize..25, 0.1f64..8.0, any::<u64>()).prop_flat_map(|(dim, n, eps, s)| {
+            (
+                prop::collection::vec(prop::collection::vec(-1.0f64..1.0, dim), n),
+                Just(eps),
+                Just(s),
+            )
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Where the active-set solver certifies a solution (full problem and every
+        /// leave-one-out refit), it is feasible and at least as good as clarabel's; it
+        /// certifies the well-conditioned problems (ε ≥ 1) it is given.
+        #[test]
+        fn agrees_with_clarabel((xs, eps, s) in case()) {
+            let c: Vec<f64> = (0..xs[0].len()).map(|i| ((s >> (8 * i)) & 0xff) as f64 / 128.0 - 1.0).collect();
+            let f = |x: &[f64]| {
+                let q: f64 = x.iter().zip(&c).map(|(a, b)| (a - b) * (a - b)).sum();
+                (q * 4.0).round() / 4.0 // plateaus: some "as good" answers
+            };
+            let (pairs, best) = protocol_pairs(&xs, f);
+            let phi = rbf_matrix(&xs, eps, Rbf::InverseQuadratic);
+            let dual = Dual::new(&phi, &pairs, best, 1e-6, 0.05, 10.0).unwrap();
+            let full = dual.solve(None, &dual.cold_states());
+            if eps >= 1.0 {
+                prop_assert!(full.is_some(), "not certified at ε = {eps}");
+            }
+            let start = full.as_ref().map_or_else(|| dual.cold_states(), |f| f.states.clone());
+            for k in std::iter::once(None).chain((0..xs.len()).filter(|&k| k != best).map(Some)) {
+                let Some(ours) = (if k.is_none() { full.clone() } else { dual.solve(k, &start) }) else {
+                    continue;
+                };
+                let theirs = clarabel(&phi, &pairs, best, k);
+                let kept: Vec<Pair> = pairs
+                    .iter()
+                    .filter(|p| k.is_none_or(|k| p.first != k && p.second != k))
+                    .copied()
+                    .collect();
+                // Ours is feasible with its slacks, and its objective is not above clarabel's
+                // (both evaluated exactly from β): it is the optimum, clarabel's approximates it.
+                let (jo, jt) = (objective(&phi, &kept, best, &ours.beta), objective(&phi, &kept, best, &theirs));
+                prop_assert!(jo <= jt * (1.0 + 1e-7) + 1e-12, "ε {eps} k {k:?}: {jo} > clarabel {jt}");
+                let fo = values(&phi, &ours.beta);
+                for (h, p) in pairs.iter().enumerate() {
+                    if kept.contains(p) {
+                        let sl = ours.slack[h] + 1e-8 * (1.0 + fo.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+                        match p.ordered() {
+                            Some((b, w)) => prop_assert!(fo[b] - fo[w] <= -0.05 + sl),
+                            None => prop_assert!((fo[p.first] - fo[p.second]).abs() <= 0.05 + sl),
+                        }
+                    }
+                }
+                if eps >= 1.0 {
+                    // Well conditioned: clarabel reaches the same optimal value.
+                    prop_assert!(jt <= jo * (1.0 + 1e-4) + 1e-12, "ε {eps} k {k:?}: clarabel {jt} vs {jo}");
+                }
+                if let Some(k) = k {
+                    prop_assert_eq!(ours.beta[k], 0.0);
+                }
+            }
+        }
+    }
+}
