@@ -144,6 +144,11 @@ impl CsvHand {
         }
     }
 
+    /// Index of the sample the last [`CsvHand::at`] returned.
+    pub fn index(&self) -> usize {
+        self.cursor
+    }
+
     /// The first orientation of the trace (the hand's `q_0`).
     pub fn first(&self) -> UnitQuaternion<f64> {
         self.quat[0]

@@ -32,6 +32,15 @@ pub struct MetricsArgs {
     /// Participant's body height h_P (m).
     #[arg(long, value_name = "METRES", required = true)]
     pub height: Option<f64>,
+    #[command(flatten)]
+    pub base: BaseHeightArg,
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+/// `--base-height` (also an option of `copaint session`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct BaseHeightArg {
     /// Height of the robot base frame's origin above the floor (m).
     #[arg(
         long,
@@ -40,8 +49,6 @@ pub struct MetricsArgs {
         allow_negative_numbers = true
     )]
     pub base_height: f64,
-    #[command(flatten)]
-    pub common: CommonArgs,
 }
 
 /// Options shared by `metrics` and `metrics study`.
@@ -94,7 +101,7 @@ pub fn run(args: MetricsArgs) -> anyhow::Result<()> {
     let subject = Subject {
         height_m: height,
         head_height_m: args.common.head_height,
-        base_height_m: args.base_height,
+        base_height_m: args.base.base_height,
     };
     let settings = Settings {
         ddof: args.common.ddof,
@@ -114,6 +121,21 @@ pub fn run(args: MetricsArgs) -> anyhow::Result<()> {
         print!("{}", table(&report, &subject, s_path, o_path));
     }
     Ok(())
+}
+
+/// The table of `copaint metrics` for two recorded hand traces with the default settings
+/// (population σ, default head height): what `copaint session` prints at its end.
+pub fn report_text(
+    s_path: &Path,
+    o_path: &Path,
+    height_m: f64,
+    base_height_m: f64,
+) -> anyhow::Result<String> {
+    let subject = Subject::new(height_m).with_base_height(base_height_m);
+    let (st, op) = (read_hand(s_path)?, read_hand(o_path)?);
+    let report = Report::compute(&st, &op, &subject, &Settings::default())
+        .map_err(|e| locate(e, s_path, o_path))?;
+    Ok(table(&report, &subject, s_path, o_path))
 }
 
 /// Reads a hand trace (positions required) into samples.

@@ -68,6 +68,17 @@ pub struct TrajSample {
     pub actual_quat: [f64; 4],
 }
 
+/// One hand reading of a replayed or live source, as the run received it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandTraceSample {
+    /// Time since the start of the run (s) at which the reading arrived (was current).
+    pub t: f64,
+    /// Orientation `[qx, qy, qz, qw]` in the base frame.
+    pub quat: [f64; 4],
+    /// Position `[x, y, z]` (m) in the base frame, when the source has it.
+    pub pos: Option<[f64; 3]>,
+}
+
 /// What a run did.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RunRecord {
@@ -96,6 +107,31 @@ pub struct RunRecord {
     /// The robot trajectory, decimated.
     #[serde(skip)]
     pub trajectory: Vec<TrajSample>,
+    /// Every new hand reading of a CSV or UDP source (each trace sample or valid datagram
+    /// once, when it arrived; stale cycles add none): the painter's hand for the metrics.
+    #[serde(skip)]
+    pub hand_trace: Vec<HandTraceSample>,
+}
+
+impl RunRecord {
+    /// The hand trace as a trajectory file (`t,x,y,z,qx,qy,qz,qw`; positions only if every
+    /// reading had one).
+    pub fn hand_trajectory(&self) -> crate::trajcsv::Trajectory {
+        let pos: Option<Vec<[f64; 3]>> = self.hand_trace.iter().map(|s| s.pos).collect();
+        crate::trajcsv::Trajectory {
+            t: self.hand_trace.iter().map(|s| s.t).collect(),
+            pos,
+            quat: Some(self.hand_trace.iter().map(|s| s.quat).collect()),
+        }
+    }
+}
+
+fn trace_sample(t: f64, r: &crate::hand::HandReading) -> HandTraceSample {
+    HandTraceSample {
+        t,
+        quat: [r.quat.i, r.quat.j, r.quat.k, r.quat.w],
+        pos: r.pos.map(|p| [p.x, p.y, p.z]),
+    }
 }
 
 /// The pose of a DMP state.
@@ -238,17 +274,32 @@ pub fn execute(
         hand: None,
         wall_s: 0.0,
         trajectory: Vec::with_capacity(n / record_every + 2),
+        hand_trace: Vec::new(),
     };
     let mut next_look = 0.0;
+    // Which reading was recorded last (trace index, or datagrams received).
+    let mut last_reading = None;
     for k in 0..n {
         let t = k as f64 * dt;
         // 1. The hand.
         match &mut hand {
-            HandInput::Csv(h) => hand_q = h.at(t).quat,
+            HandInput::Csv(h) => {
+                let r = h.at(t);
+                hand_q = r.quat;
+                if last_reading != Some(h.index()) {
+                    last_reading = Some(h.index());
+                    record.hand_trace.push(trace_sample(t, &r));
+                }
+            }
             HandInput::Udp(h) => {
                 // Stale data holds the last valid orientation: the last goal.
                 if let (Some(r), _fresh) = h.poll(Instant::now()) {
                     hand_q = r.quat;
+                    let received = h.stats().received;
+                    if last_reading != Some(received as usize) {
+                        last_reading = Some(received as usize);
+                        record.hand_trace.push(trace_sample(t, &r));
+                    }
                 }
             }
             HandInput::Virtual(op) => {

@@ -1,11 +1,19 @@
 //! `copaint session`: the study runner for a real participant, against a robot (`--robot HOST`)
 //! or the simulator (`--sim`), with the hand from `udp:` or `csv:`.
 //!
-//! Before each run it prints θ; after it, it asks the operator on the terminal whether the run
-//! was better, as good or worse than the best so far, and whether it was feasible. The whole
-//! state (GLISp's, the runs so far) is written atomically to `DIR/session.json` after every
-//! answer, so `copaint session` on the same folder resumes where it stopped, whatever stopped
-//! it (end of input, Ctrl-C, `kill -9`, a power cut): at worst the run in progress is repeated.
+//! The paper's protocol: first the *static test* (the robot holds the piece still at the start
+//! pose for `--static-seconds`), then the PBO runs — before each it prints θ; after it, it asks
+//! the operator on the terminal whether the run was better, as good or worse than the best so
+//! far, and whether it was feasible — and last the *optimised test* (θ* once more). The hand
+//! readings of every executed run are written as a trace (`t,x,y,z,qx,qy,qz,qw`; positions
+//! when the source has them): `DIR/static.csv`, `DIR/runs/run-NN.csv`, `DIR/optimized.csv`,
+//! the layout `copaint metrics` and `copaint metrics study` read (use `--dir STUDY/ID`); at the
+//! end the session prints the ergonomics metrics of the static vs the optimised test.
+//!
+//! The whole state (GLISp's, the runs so far) is written atomically to `DIR/session.json` after
+//! the static test, every answer and the optimised test, so `copaint session` on the same
+//! folder resumes where it stopped, whatever stopped it (end of input, Ctrl-C, `kill -9`, a
+//! power cut): at worst the run in progress is repeated.
 
 use crate::hand::{CsvHand, HandSpec, UdpHand};
 use crate::runner::{self, HandInput, RunOptions};
@@ -59,6 +67,12 @@ pub struct SessionArgs {
     /// Seconds without hand data after which it is stale (udp).
     #[arg(long, default_value_t = 0.2)]
     pub hand_timeout: f64,
+    /// Length of the static test (s); the demonstration's duration when omitted.
+    #[arg(long, value_name = "SECONDS")]
+    pub static_seconds: Option<f64>,
+    /// For the metrics at the end.
+    #[command(flatten)]
+    pub base: crate::metrics::BaseHeightArg,
 }
 
 /// One run of the session.
@@ -76,6 +90,9 @@ pub struct SessionRun {
     pub hand_malformed: u64,
     /// Control cycles run on stale hand data.
     pub hand_stale_cycles: u64,
+    /// The hand trace of the run, relative to the session folder.
+    #[serde(default)]
+    pub hand_trace: Option<String>,
 }
 
 /// `DIR/session.json`.
@@ -93,6 +110,12 @@ pub struct SessionFile {
     pub runs: Vec<SessionRun>,
     /// Answers given so far, in order (`better`, `same`, `worse`).
     pub answers: Vec<Preference>,
+    /// The static test, once done.
+    #[serde(default)]
+    pub static_test: Option<SessionRun>,
+    /// The optimised test (θ* once more), once done.
+    #[serde(default)]
+    pub optimized_test: Option<SessionRun>,
 }
 
 fn load(path: &Path) -> anyhow::Result<Option<SessionFile>> {
@@ -236,29 +259,52 @@ pub fn run_with(
                 glis: serde_json::to_value(opt.state())?,
                 runs: Vec::new(),
                 answers: Vec::new(),
+                static_test: None,
+                optimized_test: None,
             };
             save(&path, &f)?;
             (f, opt)
         }
     };
-    if opt.is_done() {
+    if opt.is_done() && file.optimized_test.is_some() {
         writeln!(out, "the session is complete")?;
         print_best(out, &opt)?;
+        print_metrics(out, args, &file)?;
         return Ok(());
     }
-    let mut robot = connect(args, &model)?;
-    let mut csv_hand = match &args.hand {
-        HandSpec::Csv(p) => Some(CsvHand::read(p)?),
-        _ => None,
+    let static_s = match args.static_seconds {
+        Some(s) if !(s.is_finite() && s > 0.0 && s <= 600.0) => {
+            bail!("--static-seconds {s}: must be in (0, 600]")
+        }
+        Some(s) => s,
+        None => model.demo_duration_s(),
     };
-    let mut udp_hand = match &args.hand {
-        HandSpec::Udp(a) => Some(UdpHand::bind(
+    let mut robot = connect(args, &model)?;
+    let mut hand = match &args.hand {
+        HandSpec::Csv(p) => LiveHand::Csv(CsvHand::read(p)?),
+        HandSpec::Udp(a) => LiveHand::Udp(UdpHand::bind(
             a,
             Duration::from_secs_f64(args.hand_timeout),
         )?),
-        _ => None,
+        HandSpec::Virtual => bail!("no hand source"),
     };
     let opts = RunOptions::default();
+    let mut ctx = RunContext {
+        dir: &args.dir,
+        model: &model,
+        robot: &mut robot,
+        hand: &mut hand,
+        opts: &opts,
+    };
+    if file.static_test.is_none() {
+        writeln!(
+            out,
+            "static test: the robot holds the piece still for {static_s:.1} s (paint as usual)"
+        )?;
+        let run = ctx.execute(None, Some(static_s), "static.csv", out)?;
+        file.static_test = Some(run);
+        save(&path, &file)?;
+    }
     while !opt.is_done() {
         let q = opt.ask()?;
         let first = opt.answers().is_empty();
@@ -279,54 +325,8 @@ pub fn run_with(
                 th[2],
                 1.0 / th[0]
             )?;
-            let theta = Theta::from_slice(th)?;
-            let mut run = SessionRun {
-                theta: th.clone(),
-                executed: false,
-                infeasible: None,
-                missed_cycles: 0,
-                hand_malformed: 0,
-                hand_stale_cycles: 0,
-            };
-            if let Some(v) = runner::preflight(&model, theta, &robot.start_q, &opts)? {
-                writeln!(out, "  infeasible on the UR5e, not executed: {v}")?;
-                run.infeasible = Some(v);
-            } else {
-                runner::move_to(&mut robot.ctrl, &robot.start_q, 0.5, &opts)?;
-                let (hand, q0) = match (&mut csv_hand, &mut udp_hand) {
-                    (Some(h), _) => {
-                        let q0 = h.first();
-                        (HandInput::Csv(h), q0)
-                    }
-                    (_, Some(h)) => {
-                        writeln!(out, "  waiting for the hand (align it with the piece)…")?;
-                        let q0 = h.wait_first(Duration::from_secs(30))?.quat;
-                        (HandInput::Udp(h), q0)
-                    }
-                    _ => bail!("no hand source"),
-                };
-                let rec = runner::execute(&model, theta, &mut robot.ctrl, hand, &q0, &opts)?;
-                run.executed = true;
-                run.missed_cycles = rec.missed_cycles;
-                if let Some(h) = rec.hand {
-                    run.hand_malformed = h.malformed;
-                    run.hand_stale_cycles = h.stale_cycles;
-                    if h.malformed > 0 || h.stale_cycles > 0 {
-                        writeln!(
-                            out,
-                            "  hand: {} malformed datagrams, {} cycles on stale data (last goal held)",
-                            h.malformed, h.stale_cycles
-                        )?;
-                    }
-                }
-                if rec.missed_cycles > 0 {
-                    writeln!(out, "  control loop: {} missed cycles", rec.missed_cycles)?;
-                }
-                if let Some(why) = &rec.infeasible {
-                    writeln!(out, "  stopped: {why}")?;
-                    run.infeasible = Some(why.clone());
-                }
-            }
+            let trace = format!("runs/run-{:02}.csv", file.runs.len() + 1);
+            let run = ctx.execute(Some(th), None, &trace, out)?;
             if i + 1 == thetas.len() {
                 candidate_feasible = run.infeasible.is_none();
             }
@@ -376,8 +376,158 @@ pub fn run_with(
         file.glis = serde_json::to_value(opt.state())?;
         save(&path, &file)?;
     }
+    let best = opt
+        .best()
+        .context("the session ended without a feasible θ* for the optimised test")?
+        .to_vec();
+    writeln!(
+        out,
+        "optimised test: θ* = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}] ({:.1} s)",
+        best[0],
+        best[1],
+        best[2],
+        1.0 / best[0]
+    )?;
+    let run = ctx.execute(Some(&best), None, "optimized.csv", out)?;
+    file.optimized_test = Some(run);
+    save(&path, &file)?;
     writeln!(out, "the session is complete")?;
     print_best(out, &opt)?;
+    print_metrics(out, args, &file)?;
+    Ok(())
+}
+
+/// The session's hand source.
+enum LiveHand {
+    Csv(CsvHand),
+    Udp(UdpHand),
+}
+
+/// What every run of a session needs.
+struct RunContext<'a> {
+    dir: &'a Path,
+    model: &'a CartesianDmp,
+    robot: &'a mut runner::Robot,
+    hand: &'a mut LiveHand,
+    opts: &'a RunOptions,
+}
+
+impl RunContext<'_> {
+    /// Checks and executes one run (θ, or the static test's hold of the start pose for
+    /// `hold_s`) and writes its hand trace to `DIR/trace`.
+    fn execute(
+        &mut self,
+        theta: Option<&[f64]>,
+        hold_s: Option<f64>,
+        trace: &str,
+        out: &mut dyn Write,
+    ) -> anyhow::Result<SessionRun> {
+        let (th, theta) = match theta {
+            Some(th) => (th.to_vec(), Theta::from_slice(th)?),
+            // The hold ignores θ; the record says τ̄ = 1/hold.
+            None => (Vec::new(), Theta::from_slice(&crate::study::PAPER_LOWER)?),
+        };
+        let mut run = SessionRun {
+            theta: th,
+            executed: false,
+            infeasible: None,
+            missed_cycles: 0,
+            hand_malformed: 0,
+            hand_stale_cycles: 0,
+            hand_trace: None,
+        };
+        if hold_s.is_none() {
+            if let Some(v) = runner::preflight(self.model, theta, &self.robot.start_q, self.opts)? {
+                writeln!(out, "  infeasible on the UR5e, not executed: {v}")?;
+                run.infeasible = Some(v);
+                return Ok(run);
+            }
+        }
+        runner::move_to(&mut self.robot.ctrl, &self.robot.start_q, 0.5, self.opts)?;
+        let (hand, q0) = match self.hand {
+            LiveHand::Csv(h) => {
+                let q0 = h.first();
+                (HandInput::Csv(h), q0)
+            }
+            LiveHand::Udp(h) => {
+                writeln!(out, "  waiting for the hand (align it with the piece)…")?;
+                let q0 = h.wait_first(Duration::from_secs(30))?.quat;
+                (HandInput::Udp(h), q0)
+            }
+        };
+        let opts = RunOptions {
+            hold_s,
+            ..*self.opts
+        };
+        let rec = runner::execute(self.model, theta, &mut self.robot.ctrl, hand, &q0, &opts)?;
+        if run.theta.is_empty() {
+            run.theta = rec.theta.to_vec();
+        }
+        run.executed = true;
+        run.missed_cycles = rec.missed_cycles;
+        if let Some(h) = rec.hand {
+            run.hand_malformed = h.malformed;
+            run.hand_stale_cycles = h.stale_cycles;
+            if h.malformed > 0 || h.stale_cycles > 0 {
+                writeln!(
+                    out,
+                    "  hand: {} malformed datagrams, {} cycles on stale data (last goal held)",
+                    h.malformed, h.stale_cycles
+                )?;
+            }
+        }
+        if rec.missed_cycles > 0 {
+            writeln!(out, "  control loop: {} missed cycles", rec.missed_cycles)?;
+        }
+        if let Some(why) = &rec.infeasible {
+            writeln!(out, "  stopped: {why}")?;
+            run.infeasible = Some(why.clone());
+        }
+        let path = self.dir.join(trace);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("creating {}", parent.display()))?;
+        }
+        crate::trajcsv::write_trajectory(&path, &rec.hand_trajectory())
+            .with_context(|| format!("writing the hand trace {}", path.display()))?;
+        run.hand_trace = Some(trace.to_string());
+        Ok(run)
+    }
+}
+
+/// The ergonomics metrics of the static vs the optimised test, when both traces have hand
+/// positions (a note otherwise; a failure to compute them is reported, not fatal).
+fn print_metrics(
+    out: &mut dyn Write,
+    args: &SessionArgs,
+    file: &SessionFile,
+) -> anyhow::Result<()> {
+    let trace = |r: &Option<SessionRun>| {
+        r.as_ref()
+            .and_then(|r| r.hand_trace.as_ref())
+            .map(|t| args.dir.join(t))
+    };
+    let (Some(s), Some(o)) = (trace(&file.static_test), trace(&file.optimized_test)) else {
+        writeln!(
+            out,
+            "no ergonomics metrics: the static or the optimised test has no hand trace"
+        )?;
+        return Ok(());
+    };
+    let has_pos = |p: &Path| {
+        crate::trajcsv::read_trajectory(p).is_ok_and(|t| t.pos.is_some() && !t.t.is_empty())
+    };
+    if !(has_pos(&s) && has_pos(&o)) {
+        writeln!(
+            out,
+            "no ergonomics metrics: the hand source gave no positions (the metrics need x,y,z)"
+        )?;
+        return Ok(());
+    }
+    match crate::metrics::report_text(&s, &o, file.height_m, args.base.base_height) {
+        Ok(text) => write!(out, "\nergonomics, static vs optimised test:\n{text}")?,
+        Err(e) => writeln!(out, "no ergonomics metrics: {e:#}")?,
+    }
     Ok(())
 }
 

@@ -1,6 +1,7 @@
 //! `copaint session` against the in-process simulator with a scripted operator on stdin:
 //! an uninterrupted session, and one killed (`kill -9`) after a random answer and resumed,
-//! end in the same state.
+//! end in the same state, with the same hand traces of the static and the optimised test, and
+//! print the ergonomics metrics computed from them.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -11,19 +12,43 @@ const BIN: &str = env!("CARGO_BIN_EXE_copaint");
 /// Answers for a budget of 4 (3 comparisons): preference, then feasible?
 const ANSWERS: [&str; 3] = ["b\ny\n", "w\ny\n", "s\ny\n"];
 
-fn hand_trace(dir: &Path) -> PathBuf {
-    // A hand that turns slowly about the base z axis and back (0.3 rad), 60 s at 30 Hz.
-    let mut s = String::from("t,qx,qy,qz,qw\n");
+/// A hand that turns slowly about the base z axis and back (0.3 rad), 60 s at 30 Hz; with
+/// `positions`, it also sweeps ±0.25 m sideways at shoulder height.
+fn hand_trace_with(dir: &Path, positions: bool) -> PathBuf {
+    let mut s = String::from(if positions {
+        "t,x,y,z,qx,qy,qz,qw\n"
+    } else {
+        "t,qx,qy,qz,qw\n"
+    });
     let q0 = nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0);
     for k in 0..=1800 {
         let t = k as f64 / 30.0;
         let a = 0.3 * (std::f64::consts::TAU * t / 20.0).sin();
         let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, a) * q0;
-        s.push_str(&format!("{t},{},{},{},{}\n", q.i, q.j, q.k, q.w));
+        if positions {
+            let x = 0.25 * (std::f64::consts::TAU * t / 7.0).sin();
+            let z = 1.35 + 0.05 * (std::f64::consts::TAU * t / 3.0).cos();
+            s.push_str(&format!("{t},{x},0.6,{z},"));
+        } else {
+            s.push_str(&format!("{t},"));
+        }
+        s.push_str(&format!("{},{},{},{}\n", q.i, q.j, q.k, q.w));
     }
-    let p = dir.join("hand.csv");
+    let p = dir.join(if positions { "hand.csv" } else { "hand_q.csv" });
     std::fs::write(&p, s).unwrap();
     p
+}
+
+fn hand_trace(dir: &Path) -> PathBuf {
+    hand_trace_with(dir, true)
+}
+
+/// Rows (without the header) and header of a written trace.
+fn trace(path: &Path) -> (usize, String) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().to_string();
+    (lines.count(), header)
 }
 
 fn session(dir: &Path, hand: &Path) -> Child {
@@ -41,6 +66,7 @@ fn session(dir: &Path, hand: &Path) -> Child {
         .arg("--hand")
         .arg(format!("csv:{}", hand.display()))
         .args(["--budget", "4", "--initial", "3", "--seed", "3"])
+        .args(["--static-seconds", "4"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -83,6 +109,11 @@ fn comparable(mut v: serde_json::Value) -> serde_json::Value {
             }
         }
     }
+    for test in ["static_test", "optimized_test"] {
+        if let Some(o) = v[test].as_object_mut() {
+            o.remove("missed_cycles");
+        }
+    }
     v
 }
 
@@ -102,6 +133,39 @@ fn killed_at_a_random_answer_and_resumed_ends_like_an_uninterrupted_session() {
     let reference = state(&whole);
     assert_eq!(reference["answers"].as_array().unwrap().len(), 3);
     assert_eq!(reference["runs"].as_array().unwrap().len(), 4);
+    // The static test held the start pose 4 s (τ̄ = 1/4) and the optimised test ran θ*.
+    assert_eq!(reference["static_test"]["executed"], true);
+    assert_eq!(reference["static_test"]["theta"][0], 0.25);
+    assert_eq!(reference["static_test"]["hand_trace"], "static.csv");
+    let best = &reference["glis"]["best"];
+    let optimized = &reference["optimized_test"];
+    assert_eq!(optimized["hand_trace"], "optimized.csv");
+    let samples = reference["glis"]["samples"].as_array().unwrap();
+    let theta_star = &samples[best.as_u64().unwrap() as usize]["theta"];
+    assert_eq!(&optimized["theta"], theta_star, "{optimized}");
+    // Hand traces with positions: 4 s of a 30 Hz trace is 120 readings (t in [0, 4 s)).
+    let (rows, header) = trace(&whole.join("static.csv"));
+    assert_eq!(header, "t,x,y,z,qx,qy,qz,qw");
+    assert_eq!(rows, 120, "static test readings");
+    let duration = 1.0 / theta_star[0].as_f64().unwrap();
+    let (rows, _) = trace(&whole.join("optimized.csv"));
+    assert!(
+        (rows as f64 - 30.0 * duration).abs() <= 2.0,
+        "{rows} readings in {duration} s"
+    );
+    for k in 1..=4 {
+        let (rows, _) = trace(&whole.join(format!("runs/run-{k:02}.csv")));
+        assert!(rows > 30, "run {k}: {rows} readings");
+    }
+    // … from which the session printed the metrics.
+    assert!(
+        out.contains("ergonomics, static vs optimised test"),
+        "{out}"
+    );
+    assert!(
+        out.contains("lambda_x =") && out.contains("lambda_z ="),
+        "{out}"
+    );
 
     // Kill after k answers, k drawn from the clock (1 or 2), then resume with the rest.
     let k =
@@ -135,17 +199,30 @@ fn killed_at_a_random_answer_and_resumed_ends_like_an_uninterrupted_session() {
         comparable(reference.clone()),
         "resumed after {k} answers"
     );
+    for f in ["static.csv", "optimized.csv"] {
+        assert_eq!(
+            std::fs::read(cut.join(f)).unwrap(),
+            std::fs::read(whole.join(f)).unwrap(),
+            "{f}"
+        );
+    }
 
     // A complete session only reports its result.
     let out = finish(session(&cut, &hand), &[]);
     assert!(out.contains("the session is complete"), "{out}");
+    assert!(
+        !out.contains("optimised test: θ*"),
+        "ran the optimised test again: {out}"
+    );
+    assert!(out.contains("lambda_x ="), "{out}");
     assert_eq!(comparable(state(&cut)), comparable(reference));
 }
 
 #[test]
 fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
-    let hand = hand_trace(tmp.path());
+    // An orientation-only trace: the traces have no positions.
+    let hand = hand_trace_with(tmp.path(), false);
     let dir = tmp.path().join("s");
     let out = finish(session(&dir, &hand), &[]);
     assert!(
@@ -153,6 +230,10 @@ fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
         "{out}"
     );
     assert_eq!(answers_saved(&dir), 0);
+    // The static test ran and was saved before the first question.
+    assert_eq!(state(&dir)["static_test"]["executed"], true);
+    let (rows, header) = trace(&dir.join("static.csv"));
+    assert_eq!((rows, header.as_str()), (120, "t,qx,qy,qz,qw"));
 
     // Another participant's folder.
     let out = Command::new(BIN)

@@ -1,8 +1,10 @@
 //! Cost of one `ask` + `tell` (criterion): an active iteration and a recalibrating one on the
-//! paper's 3-D problem (N = 15, N̄ = 6), and an active one with 40 samples (Hartman-3 budget).
+//! paper's 3-D problem (N = 15, N̄ = 6), an active one with 40 samples and a recalibrating one
+//! with 32 samples (Hartman-3 budget, N = 50, N̄ = 15); the last two also with every QP solved
+//! by clarabel (`QpSolver::Clarabel`) for the ratio.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use glis::{Answer, Bounds, Glisp, Preference, Settings};
+use glis::{Answer, Bounds, Glisp, Preference, QpSolver, Settings};
 
 fn f(t: &[f64]) -> f64 {
     let u = (t[0] - 0.045) / 0.04;
@@ -20,11 +22,12 @@ fn answer(q: &glis::Query) -> Answer {
 }
 
 /// An optimiser state (JSON) with `samples` answered samples.
-fn prepared(budget: usize, initial: usize, samples: usize) -> String {
+fn prepared(budget: usize, initial: usize, samples: usize, qp_solver: QpSolver) -> String {
     let b = Bounds::new(vec![0.02, 0.3, 1.0], vec![0.1, 0.7, 1.5]).unwrap();
     let s = Settings {
         budget,
         initial: Some(initial),
+        qp_solver,
         ..Default::default()
     };
     let mut g = Glisp::new(b, s).unwrap();
@@ -36,14 +39,36 @@ fn prepared(budget: usize, initial: usize, samples: usize) -> String {
 }
 
 fn bench(c: &mut Criterion) {
+    let (act, ipm) = (QpSolver::ActiveSet, QpSolver::Clarabel);
     let cases = [
-        ("active ask+tell, paper 3-D, 9 samples", prepared(15, 6, 9)),
+        ("active ask+tell, paper 3-D, 9 samples", 15, 6, 9, act),
         (
             "recalibrating ask+tell, paper 3-D, 12 samples",
-            prepared(15, 6, 12),
+            15,
+            6,
+            12,
+            act,
         ),
-        ("active ask+tell, 3-D, 40 samples", prepared(50, 15, 40)),
-    ];
+        ("active ask+tell, 3-D, 40 samples", 50, 15, 40, act),
+        (
+            "active ask+tell, 3-D, 40 samples, clarabel",
+            50,
+            15,
+            40,
+            ipm,
+        ),
+        ("recalibrating ask+tell, 3-D, 32 samples", 50, 15, 32, act),
+        (
+            "recalibrating ask+tell, 3-D, 32 samples, clarabel",
+            50,
+            15,
+            32,
+            ipm,
+        ),
+    ]
+    .map(|(name, budget, initial, samples, solver)| {
+        (name, prepared(budget, initial, samples, solver))
+    });
     for (name, json) in cases {
         c.bench_function(name, |bch| {
             bch.iter_batched(

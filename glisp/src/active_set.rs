@@ -47,11 +47,16 @@ const STEP_TOL: f64 = 1e-11;
 /// Tolerance of the certificate, relative to the scale of `y`.
 const CERT_TOL: f64 = 1e-8;
 
+/// `a · b`.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 /// The dual of one QP (one `Φ`, one set of answers), for the full problem and every
 /// leave-one-out refit.
 pub(crate) struct Dual {
     n: usize,
-    /// `d_h` as rows (`answers × n`).
+    /// `d_h` as columns (`n × answers`, each contiguous).
     d: Mat<f64>,
     /// `G = D Dᵀ`.
     g: Mat<f64>,
@@ -93,14 +98,14 @@ impl Dual {
         }
         let n = phi.nrows();
         let m = pairs.len();
-        let mut d = Mat::<f64>::zeros(m, n);
+        let mut d = Mat::<f64>::zeros(n, m);
         let mut same = Vec::with_capacity(m);
         let mut cap = Vec::with_capacity(m);
         let mut members = Vec::with_capacity(m);
         for (h, p) in pairs.iter().enumerate() {
             let (i, j) = p.ordered().unwrap_or((p.first, p.second));
             for k in 0..n {
-                d[(h, k)] = phi[(i, k)] - phi[(j, k)];
+                d[(k, h)] = phi[(i, k)] - phi[(j, k)];
             }
             same.push(p.ordered().is_none());
             let c = if p.first == best || p.second == best {
@@ -111,7 +116,7 @@ impl Dual {
             cap.push(c / lambda);
             members.push((p.first, p.second));
         }
-        let g = &d * d.transpose();
+        let g = d.transpose() * &d;
         Some(Dual {
             n,
             d,
@@ -154,7 +159,7 @@ impl Dual {
         let mut g = Mat::<f64>::zeros(r, r);
         for (a, &ha) in keep.iter().enumerate() {
             for (b, &hb) in keep.iter().enumerate() {
-                let drop = leave_out.map_or(0.0, |k| self.d[(ha, k)] * self.d[(hb, k)]);
+                let drop = leave_out.map_or(0.0, |k| self.d[(k, ha)] * self.d[(k, hb)]);
                 g[(a, b)] = self.g[(ha, hb)] - drop;
             }
         }
@@ -283,7 +288,7 @@ impl Dual {
                 continue;
             };
             tau[(i, 0)] = self.target(keep[a], side);
-            let fixed: f64 = (0..keep.len()).map(|b| g[(a, b)] * v[b]).sum();
+            let fixed = dot(g.col_as_slice(a), v);
             rhs[(i, 0)] = -tau[(i, 0)] - fixed;
         }
         let sol = match gtt.llt(Side::Lower) {
@@ -320,7 +325,7 @@ impl Dual {
         for (i, &a) in tight.iter().enumerate() {
             for k in 0..self.n {
                 if leave_out != Some(k) {
-                    dt[(k, i)] = self.d[(keep[a], k)];
+                    dt[(k, i)] = self.d[(k, keep[a])];
                 }
             }
         }
@@ -356,8 +361,8 @@ impl Dual {
         let mut beta = vec![0.0; self.n];
         for (a, &h) in keep.iter().enumerate() {
             if v[a] != 0.0 {
-                for (k, bk) in beta.iter_mut().enumerate() {
-                    *bk -= v[a] * self.d[(h, k)];
+                for (bk, dk) in beta.iter_mut().zip(self.d.col_as_slice(h)) {
+                    *bk -= v[a] * dk;
                 }
             }
         }
@@ -366,7 +371,7 @@ impl Dual {
         }
         let y = keep
             .iter()
-            .map(|&h| (0..self.n).map(|k| self.d[(h, k)] * beta[k]).sum())
+            .map(|&h| dot(self.d.col_as_slice(h), &beta))
             .collect();
         (beta, y)
     }
@@ -444,7 +449,7 @@ impl Dual {
 mod tests {
     use super::*;
     use crate::optimizer::Preference;
-    use crate::qp::{protocol_pairs, QpParams, Refitter};
+    use crate::qp::{pairs_of, protocol_pairs, QpParams, Refitter};
     use crate::surrogate::rbf_matrix;
     use crate::Rbf;
     use proptest::prelude::*;
@@ -502,19 +507,12 @@ mod tests {
             vec![0.847_512_043_249_513_9, 0.134_133_550_469_633_7],
             vec![-0.879_278_068_986_458_3, -0.104_470_718_399_313_54],
         ];
-        let pairs: Vec<Pair> = [
+        let pairs = pairs_of(&[
             (1, 0, Preference::Worse),
             (2, 0, Preference::Same),
             (3, 0, Preference::Better),
             (4, 3, Preference::Worse),
-        ]
-        .iter()
-        .map(|&(first, second, preference)| Pair {
-            first,
-            second,
-            preference,
-        })
-        .collect();
+        ]);
         let phi = rbf_matrix(&xs, 1.759_318_941_391_883_7, Rbf::InverseQuadratic);
         let dual = Dual::new(&phi, &pairs, 3, 1e-6, 0.05, 10.0).unwrap();
         let sol = dual.solve(None, &dual.cold_states()).unwrap();
@@ -565,11 +563,7 @@ mod tests {
     #[test]
     fn non_positive_lambda_has_no_dual() {
         let phi = rbf_matrix(&[vec![0.0], vec![1.0]], 1.0, Rbf::InverseQuadratic);
-        let pairs = [Pair {
-            first: 1,
-            second: 0,
-            preference: Preference::Better,
-        }];
+        let pairs = pairs_of(&[(1, 0, Preference::Better)]);
         assert!(Dual::new(&phi, &pairs, 1, 0.0, 0.1, 10.0).is_none());
         assert!(Dual::new(&phi, &pairs, 1, f64::NAN, 0.1, 10.0).is_none());
         assert!(Dual::new(&phi, &pairs, 1, 1e-6, 0.1, 10.0).is_some());
@@ -579,18 +573,7 @@ mod tests {
     fn contradictory_answers_saturate() {
         // 1 better than 0 and 0 better than 1: one answer must take a slack.
         let phi = rbf_matrix(&[vec![-1.0], vec![1.0]], 1.0, Rbf::InverseQuadratic);
-        let pairs = [
-            Pair {
-                first: 1,
-                second: 0,
-                preference: Preference::Better,
-            },
-            Pair {
-                first: 0,
-                second: 1,
-                preference: Preference::Better,
-            },
-        ];
+        let pairs = pairs_of(&[(1, 0, Preference::Better), (0, 1, Preference::Better)]);
         let dual = Dual::new(&phi, &pairs, 1, 1e-6, 0.1, 10.0).unwrap();
         let sol = dual.solve(None, &dual.cold_states()).unwrap();
         assert!(sol.states.iter().any(|s| matches!(s, State::Sat(_))));

@@ -425,6 +425,18 @@ fn solution_from(x: &[f64], n: usize, leave_out: Option<usize>) -> QpSolution {
     }
 }
 
+/// Pairs from `(first, second, preference)` triples.
+#[cfg(test)]
+pub(crate) fn pairs_of(list: &[(usize, usize, Preference)]) -> Vec<Pair> {
+    list.iter()
+        .map(|&(first, second, preference)| Pair {
+            first,
+            second,
+            preference,
+        })
+        .collect()
+}
+
 #[cfg(test)]
 pub(crate) fn protocol_pairs(xs: &[Vec<f64>], f: impl Fn(&[f64]) -> f64) -> (Vec<Pair>, usize) {
     let mut best = 0;
