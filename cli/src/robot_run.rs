@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// Write the robot's actual flange trajectory (decimated to 50 Hz) to this CSV.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
+    /// Write the hand readings of the run (csv or udp source; each once, as received) to this
+    /// CSV (`t,x,y,z,qx,qy,qz,qw`, positions when the source has them).
+    #[arg(long, value_name = "FILE")]
+    pub hand_out: Option<PathBuf>,
     /// Print the run's record as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -54,6 +58,9 @@ use crate::dmp_cmd::parse_theta;
 
 /// Runs `copaint robot run`.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    if args.hand_out.is_some() && matches!(args.hand, HandSpec::Virtual) {
+        bail!("--hand-out records a csv or udp hand, not the virtual operator");
+    }
     let model = runner::load_model(&args.model)?;
     let mut m = model.clone();
     m.set_theta(args.theta)
@@ -114,6 +121,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             quat: Some(record.trajectory.iter().map(|s| s.actual_quat).collect()),
         };
         crate::trajcsv::write_trajectory(out, &traj)?;
+    }
+    if let Some(path) = &args.hand_out {
+        crate::trajcsv::write_trajectory(path, &record.hand_trajectory())?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&record)?);

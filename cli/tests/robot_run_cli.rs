@@ -163,6 +163,8 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
         .arg(format!("udp:127.0.0.1:{port}"))
         .arg("-o")
         .arg(tmp.path().join("traj.csv"))
+        .arg("--hand-out")
+        .arg(tmp.path().join("hand.csv"))
         .arg("--json")
         .output()
         .unwrap();
@@ -181,6 +183,17 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
     assert!(hand["malformed"].as_u64().unwrap() >= 2, "{hand}");
     assert!(hand["stale_cycles"].as_u64().unwrap() > 0, "{hand}");
     assert!(hand["stale_events"].as_u64().unwrap() >= 1, "{hand}");
+    // The hand trace: each valid datagram the run saw, once, with its position, in time order.
+    let text = std::fs::read_to_string(tmp.path().join("hand.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,x,y,z,qx,qy,qz,qw"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(!rows.is_empty());
+    assert!(rows.len() as u64 <= hand["received"].as_u64().unwrap());
+    assert!(rows.windows(2).all(|w| w[0][0] < w[1][0]), "times increase");
+    assert!(rows.iter().all(|r| r[1..4] == [0.1, 0.9, 0.4]), "positions");
     // The trajectory file: the robot followed the c-shape (x spans ≈ 0.5 m).
     let traj = std::fs::read_to_string(tmp.path().join("traj.csv")).unwrap();
     let xs: Vec<f64> = traj
