@@ -542,21 +542,22 @@ mod tests {
         let phi = rbf_matrix(&xs, 2.0, Rbf::InverseQuadratic);
         let dual = Dual::new(&phi, &pairs, best, 1e-6, 1.0 / 30.0, 10.0).unwrap();
         let cold = dual.solve(None, &dual.cold_states()).unwrap();
-        let mut steps: Vec<usize> = (0..xs.len())
+        let steps: Vec<usize> = (0..xs.len())
             .filter(|&k| k != best)
             .map(|k| dual.solve(Some(k), &cold.states).unwrap().steps)
             .collect();
-        steps.sort_unstable();
-        let median = steps[steps.len() / 2];
-        assert!(
-            median <= 2,
-            "median {median} steps, cold {}: {steps:?}",
-            cold.steps
-        );
-        // A cold start of the same refit takes more.
+        let one_step = steps.iter().filter(|&&s| s == 1).count();
+        assert!(2 * one_step > steps.len(), "cold {}: {steps:?}", cold.steps);
+        // A cold start of the same refit reaches the same face, in at least as many steps.
         let k = (0..xs.len()).find(|&k| k != best).unwrap();
         let warm = dual.solve(Some(k), &cold.states).unwrap();
         let from_cold = dual.solve(Some(k), &dual.cold_states()).unwrap();
+        assert!(
+            warm.steps <= from_cold.steps,
+            "{} > {}",
+            warm.steps,
+            from_cold.steps
+        );
         assert_eq!(warm.states, from_cold.states);
     }
 

@@ -20,6 +20,9 @@ use faer::Mat;
 /// Iterative refinement steps per KKT solve on the first attempt (clarabel's default is 10).
 const FAST_REFINEMENT_STEPS: u32 = 1;
 
+/// The smallest `λ` the objective scaling divides by (see `Problem::new`).
+const MIN_SCALED_LAMBDA: f64 = 1e-6;
+
 /// Relative tolerance of [`Pair::predicted`].
 const PREDICTION_TOL: f64 = 1e-6;
 
@@ -115,10 +118,15 @@ impl Problem {
             r += k;
             colptr.push(rowval.len());
         }
-        // The objective is scaled by 1/λ: the optimum is often ½λ‖β‖² ≈ 1e−9 (no slack
-        // needed), below clarabel's absolute gap tolerance 1e−8, where it would stop at any
-        // feasible β instead of the minimum-norm one.
-        let scale = if p.lambda > 0.0 { 1.0 / p.lambda } else { 1.0 };
+        // The objective is scaled by 1/λ (λ clamped to [1e−6, 1]): the optimum is often
+        // ½λ‖β‖² ≈ 1e−9 (no slack needed), below clarabel's absolute gap tolerance 1e−8, where
+        // it would stop at any feasible β instead of the minimum-norm one. Costs c/λ beyond
+        // ≈ 1e7 make clarabel fail (λ ≤ 1e−10 gave DualInfeasible), hence the clamp.
+        let scale = if p.lambda > 0.0 {
+            1.0 / p.lambda.clamp(MIN_SCALED_LAMBDA, 1.0)
+        } else {
+            1.0
+        };
         let mut q = vec![0.0; n + m];
         for (h, pr) in pairs.iter().enumerate() {
             let c = if pr.first == best || pr.second == best {
@@ -199,8 +207,10 @@ pub(crate) struct Refitter<'a> {
     best: usize,
     params: QpParams,
     solver: Option<DefaultSolver<f64>>,
-    /// The dual of the last `ε` (its bits) and the states of its full problem.
+    /// The dual of the last `Φ` (its [`fingerprint`]) and the states of its full problem.
     dual: Option<(u64, Option<Dual>, Vec<State>)>,
+    /// The `Φ` (its [`fingerprint`]) clarabel's solver was set up for.
+    solver_phi: u64,
     /// Problems the active-set solver certified / left to clarabel.
     pub(crate) certified: usize,
     pub(crate) fallbacks: usize,
@@ -215,24 +225,18 @@ impl<'a> Refitter<'a> {
             params: *params,
             solver: None,
             dual: None,
+            solver_phi: 0,
             certified: 0,
             fallbacks: 0,
         }
     }
 
     /// The certified active-set solution, if the solver settles (`None`: clarabel's turn).
-    /// The full problem of each `ε` starts cold; its leave-one-out refits start from its
+    /// The full problem of each `Φ` (each `ε`) starts cold; its leave-one-out refits start from its
     /// states, so the result does not depend on the order of the solves.
-    fn active_set(
-        &mut self,
-        phi: &Mat<f64>,
-        epsilon: f64,
-        leave_out: Option<usize>,
-    ) -> Option<QpSolution> {
-        let stale = self
-            .dual
-            .as_ref()
-            .is_none_or(|(bits, _, _)| *bits != epsilon.to_bits());
+    fn active_set(&mut self, phi: &Mat<f64>, leave_out: Option<usize>) -> Option<QpSolution> {
+        let key = fingerprint(phi);
+        let stale = self.dual.as_ref().is_none_or(|(k, _, _)| *k != key);
         let mut full = None;
         if stale {
             let p = &self.params;
@@ -255,7 +259,7 @@ impl<'a> Refitter<'a> {
                 None => (Vec::new(), None),
             };
             full = Some(sol);
-            self.dual = Some((epsilon.to_bits(), dual, states));
+            self.dual = Some((key, dual, states));
         }
         let (_, dual, states) = self.dual.as_ref()?;
         let dual = dual.as_ref()?;
@@ -292,7 +296,7 @@ impl<'a> Refitter<'a> {
             });
         }
         if self.params.active_set {
-            if let Some(sol) = self.active_set(phi, epsilon, leave_out) {
+            if let Some(sol) = self.active_set(phi, leave_out) {
                 self.certified += 1;
                 return Ok(sol);
             }
@@ -328,6 +332,14 @@ impl<'a> Refitter<'a> {
             DefaultSolver::new(&pr.p_matrix(lambda), &pr.q, &a, &b, &cones, settings)
                 .map_err(setup_err)
         };
+        // A new Φ (another ε) gets a new clarabel setup: a data update keeps the equilibration
+        // of the first setup, so reusing it across ε would make a result depend on which ε a
+        // worker thread solved before.
+        let key = fingerprint(phi);
+        if self.solver_phi != key {
+            self.solver = None;
+            self.solver_phi = key;
+        }
         let reused = match &mut self.solver {
             Some(s) => s.update_A(&nz).and_then(|()| s.update_b(&b)).is_ok(),
             None => false,
@@ -411,8 +423,22 @@ pub(crate) fn fit_weights(
     Refitter::new(phi.nrows(), pairs, best, p).solve(phi, p.epsilon, None)
 }
 
-/// Answers as the query protocol makes them (each sample compared with the best so far),
-/// from known values `f`: `(pairs, best)`.
+/// Which `Φ` a cached solver belongs to: a hash of its size and first column. A `Refitter`
+/// serves one set of samples, whose `Φ` is fixed by `ε` and the RBF, and both change every
+/// entry of the first column (`φ(ε‖θ₀ − θ_k‖)`, `k ≥ 1`); hashing all `n²` entries would
+/// cost as much as a refit.
+fn fingerprint(phi: &Mat<f64>) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    (phi.nrows(), phi.ncols()).hash(&mut h);
+    if phi.ncols() > 0 {
+        for v in phi.col_as_slice(0) {
+            v.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
+}
+
 /// `β` (with the left-out sample's weight 0) and the slacks from clarabel's `x`.
 fn solution_from(x: &[f64], n: usize, leave_out: Option<usize>) -> QpSolution {
     let mut beta = x[..n].to_vec();
@@ -437,6 +463,8 @@ pub(crate) fn pairs_of(list: &[(usize, usize, Preference)]) -> Vec<Pair> {
         .collect()
 }
 
+/// Answers as the query protocol makes them (each sample compared with the best so far),
+/// from known values `f`: `(pairs, best)`.
 #[cfg(test)]
 pub(crate) fn protocol_pairs(xs: &[Vec<f64>], f: impl Fn(&[f64]) -> f64) -> (Vec<Pair>, usize) {
     let mut best = 0;
@@ -500,6 +528,44 @@ mod tests {
         assert!(f[1] <= f[0] - 0.1 + 1e-6, "{f:?}");
         assert!(f[1] <= f[2] - 0.1 + 1e-6, "{f:?}");
         assert!(sol.slack.iter().all(|&s| s < 1e-6), "{:?}", sol.slack);
+    }
+
+    #[test]
+    fn a_tiny_lambda_still_solves_with_clarabel() {
+        // Costs c/λ of 1e10 made clarabel report DualInfeasible before the scale was clamped.
+        let xs: Vec<Vec<f64>> = (0..8).map(|i| vec![-0.9 + 0.25 * i as f64]).collect();
+        let (pairs, best) = protocol_pairs(&xs, |x| (x[0] - 0.1).powi(2));
+        let phi = rbf_matrix(&xs, 1.0, Rbf::InverseQuadratic);
+        for lambda in [1e-8, 1e-10, 1e-12] {
+            let p = QpParams { lambda, ..params() };
+            let sol =
+                fit_weights(&phi, &pairs, best, &p).unwrap_or_else(|e| panic!("λ {lambda}: {e}"));
+            let f = values(&phi, &sol.beta);
+            for pr in &pairs {
+                let (b, w) = pr.ordered().unwrap();
+                assert!(f[b] <= f[w] - 0.1 + 1e-6, "λ {lambda}: {pr:?} {f:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_pair_on_its_margin_is_predicted() {
+        let pr = Pair {
+            first: 0,
+            second: 1,
+            preference: Preference::Better,
+        };
+        let sigma = 0.1;
+        // Exactly on the margin up to rounding: predicted; clearly short of it: not.
+        assert!(pr.predicted(&[0.3 - 0.1 + 1e-12, 0.3], sigma));
+        assert!(pr.predicted(&[0.1, 0.3], sigma));
+        assert!(!pr.predicted(&[0.3 - 0.1 + 1e-6, 0.3], sigma));
+        let same = Pair {
+            preference: Preference::Same,
+            ..pr
+        };
+        assert!(same.predicted(&[0.2 + 1e-12, 0.1], sigma));
+        assert!(!same.predicted(&[0.2 + 1e-6, 0.1], sigma));
     }
 
     #[test]

@@ -236,12 +236,22 @@ mod tests {
     #[test]
     fn threads_do_not_change_the_result() {
         let (xs, pairs, best) = problem();
-        let one = recalibrate(&xs, &pairs, best, 0.7, Rbf::InverseQuadratic, &qp(), 1).unwrap();
-        for t in [2, 4, 10, 64] {
-            let r = recalibrate(&xs, &pairs, best, 0.7, Rbf::InverseQuadratic, &qp(), t).unwrap();
-            assert_eq!(r, one, "{t} threads");
+        // With the active set, and with every refit by clarabel (whose solver a worker reuses
+        // within one ε only).
+        let ipm = QpParams {
+            active_set: false,
+            ..qp()
+        };
+        for params in [qp(), ipm] {
+            let one =
+                recalibrate(&xs, &pairs, best, 0.7, Rbf::InverseQuadratic, &params, 1).unwrap();
+            for t in [2, 4, 10, 64] {
+                let r =
+                    recalibrate(&xs, &pairs, best, 0.7, Rbf::InverseQuadratic, &params, t).unwrap();
+                assert_eq!(r, one, "{t} threads");
+            }
+            assert!(one.errors.iter().all(|&e| e < usize::MAX));
         }
-        assert!(one.errors.iter().all(|&e| e < usize::MAX));
     }
 
     #[test]

@@ -50,8 +50,9 @@ impl Rbf {
 #[non_exhaustive]
 pub enum QpSolver {
     /// The default: an exact active-set method on the QP's dual, whose result is accepted
-    /// only if it meets the QP's optimality conditions within 1e−8 (relative to the surrogate
-    /// values); clarabel solves every problem it does not certify (ill-conditioned `Φ` of a
+    /// only if it meets the QP's optimality conditions within 1e−8 (relative to `σ` plus the
+    /// largest surrogate difference of an answered pair); clarabel solves every problem it does
+    /// not certify (ill-conditioned `Φ` of a
     /// small `ε`, `λ = 0`). Leave-one-out refits start from the full problem's active set.
     #[default]
     ActiveSet,
