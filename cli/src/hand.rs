@@ -197,6 +197,8 @@ pub struct UdpHand {
     stale: bool,
     stats: HandStats,
     buf: Vec<u8>,
+    /// Why the last malformed datagram was dropped.
+    last_error: Option<String>,
 }
 
 impl UdpHand {
@@ -212,6 +214,7 @@ impl UdpHand {
             stale: false,
             stats: HandStats::default(),
             buf: vec![0; 2048],
+            last_error: None,
         })
     }
 
@@ -232,7 +235,11 @@ impl UdpHand {
                         self.last_at = Some(now);
                         self.stats.received += 1;
                     }
-                    _ => self.stats.malformed += 1,
+                    Some(Err(e)) => {
+                        self.stats.malformed += 1;
+                        self.last_error = Some(format!("{e:#}"));
+                    }
+                    None => self.stats.malformed += 1,
                 },
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => break,
                 Err(_) => {
@@ -256,22 +263,45 @@ impl UdpHand {
         (self.last, fresh)
     }
 
-    /// Waits up to `wait` for the first valid reading (the hand's `q_0`).
-    pub fn wait_first(&mut self, wait: Duration) -> anyhow::Result<HandReading> {
+    /// Waits up to `wait` for the first valid reading that arrives from now on (the hand's
+    /// `q_0`): what queued up before (the socket buffer keeps the *oldest* datagrams once it
+    /// is full, seconds old after a pause) is discarded. `tick` runs between polls (it keeps a
+    /// robot's watchdog fed, or sleeps).
+    pub fn wait_first(
+        &mut self,
+        wait: Duration,
+        tick: &mut dyn FnMut() -> anyhow::Result<()>,
+    ) -> anyhow::Result<HandReading> {
+        let received = self.drain();
         let deadline = Instant::now() + wait;
         loop {
             if let (Some(r), true) = self.poll(Instant::now()) {
-                return Ok(r);
+                if self.stats.received > received {
+                    return Ok(r);
+                }
             }
             if Instant::now() > deadline {
                 bail!(
-                    "no valid hand datagram within {:?} ({} malformed)",
+                    "no valid hand datagram within {:?} ({} malformed{})",
                     wait,
-                    self.stats.malformed
+                    self.stats.malformed,
+                    self.last_error
+                        .as_deref()
+                        .map(|e| format!(", the last: {e}"))
+                        .unwrap_or_default()
                 );
             }
-            std::thread::sleep(Duration::from_millis(2));
+            tick()?;
         }
+    }
+
+    /// Discards every queued datagram and the last reading; returns the valid readings
+    /// counted so far.
+    fn drain(&mut self) -> u64 {
+        self.poll(Instant::now());
+        self.last = None;
+        self.last_at = None;
+        self.stats.received
     }
 
     /// The counters so far.
@@ -321,17 +351,40 @@ mod tests {
         tx.send_to(good.as_bytes(), addr).unwrap();
         tx.send_to(b"{not json", addr).unwrap();
         tx.send_to(br#"{"t":0,"q":[NaN,0,0,1]}"#, addr).unwrap();
-        let first = hand.wait_first(Duration::from_secs(2)).unwrap();
-        assert!(first.quat.angle_to(&q) < 1e-12);
-        // Let the malformed ones arrive too.
+        // Queued before the wait: discarded, so the first reading is the next one.
         std::thread::sleep(Duration::from_millis(20));
-        hand.poll(Instant::now());
+        let q1 = UnitQuaternion::from_euler_angles(0.3, 0.2, 0.1);
+        let next = format!(r#"{{"t":0.1,"q":[{},{},{},{}]}}"#, q1.i, q1.j, q1.k, q1.w);
+        let sender = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(50));
+            tx.send_to(next.as_bytes(), addr).unwrap();
+        });
+        let mut ticks = 0;
+        let first = hand
+            .wait_first(Duration::from_secs(2), &mut || {
+                ticks += 1;
+                std::thread::sleep(Duration::from_millis(2));
+                Ok(())
+            })
+            .unwrap();
+        sender.join().unwrap();
+        assert!(
+            first.quat.angle_to(&q1) < 1e-12,
+            "the queued reading was used"
+        );
+        assert!(ticks > 5, "{ticks} ticks while waiting");
         assert_eq!(hand.stats().malformed, 2);
+        // The last malformed one (NaN is not JSON) is named.
+        assert!(hand
+            .last_error
+            .as_deref()
+            .unwrap()
+            .contains("not a hand datagram"));
         // No more data: stale, last orientation held.
         let later = Instant::now() + Duration::from_millis(200);
         let (held, fresh) = hand.poll(later);
         assert!(!fresh);
-        assert!(held.unwrap().quat.angle_to(&q) < 1e-12);
+        assert!(held.unwrap().quat.angle_to(&q1) < 1e-12);
         assert_eq!(hand.stats().stale_events, 1);
     }
 

@@ -74,7 +74,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let ctrl = &mut robot.ctrl;
     let start_q = robot.start_q;
     let opts = RunOptions::default();
-    if let Some(v) = runner::preflight(&model, args.theta, &start_q, &opts)? {
+    // The check takes up to ≈ 0.1 s for a long θ: the control program is kept alive meanwhile.
+    let check = runner::while_fed(ctrl, || {
+        runner::preflight(&model, args.theta, &start_q, &opts)
+    })?;
+    if let Some(v) = check? {
         bail!("θ is infeasible on the UR5e (nothing was executed): {v}");
     }
     eprintln!("moving to the start pose…");
@@ -88,7 +92,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         HandSpec::Udp(addr) => {
             let mut h = UdpHand::bind(addr, Duration::from_secs_f64(args.hand_timeout))?;
             eprintln!("waiting for the hand on udp:{addr} (align it with the piece)…");
-            let q0 = h.wait_first(Duration::from_secs(30))?.quat;
+            let q0 = h
+                .wait_first(Duration::from_secs(30), &mut || runner::keep_alive(ctrl))?
+                .quat;
             runner::execute(&model, args.theta, ctrl, HandInput::Udp(&mut h), &q0, &opts)?
         }
         HandSpec::Virtual => {

@@ -114,14 +114,23 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// The hand trace as a trajectory file (`t,x,y,z,qx,qy,qz,qw`; positions only if every
-    /// reading had one).
+    /// The hand trace as a trajectory file (`t,x,y,z,qx,qy,qz,qw`): if any reading has a
+    /// position, the readings that have one (the metrics need positions); otherwise every
+    /// reading, orientations only.
     pub fn hand_trajectory(&self) -> crate::trajcsv::Trajectory {
-        let pos: Option<Vec<[f64; 3]>> = self.hand_trace.iter().map(|s| s.pos).collect();
+        let with_pos: Vec<&HandTraceSample> =
+            self.hand_trace.iter().filter(|s| s.pos.is_some()).collect();
+        if with_pos.is_empty() {
+            return crate::trajcsv::Trajectory {
+                t: self.hand_trace.iter().map(|s| s.t).collect(),
+                pos: None,
+                quat: Some(self.hand_trace.iter().map(|s| s.quat).collect()),
+            };
+        }
         crate::trajcsv::Trajectory {
-            t: self.hand_trace.iter().map(|s| s.t).collect(),
-            pos,
-            quat: Some(self.hand_trace.iter().map(|s| s.quat).collect()),
+            t: with_pos.iter().map(|s| s.t).collect(),
+            pos: Some(with_pos.iter().filter_map(|s| s.pos).collect()),
+            quat: Some(with_pos.iter().map(|s| s.quat).collect()),
         }
     }
 }
@@ -195,6 +204,31 @@ pub fn start_joints(
     let (q0, _) = model.start_goal_orientation();
     kinematics::ik_nearest(&dmp_pose(&p0, &q0), seed, limits)
         .context("the model's start pose is not reachable by the UR5e")
+}
+
+/// Keeps the robot's control program alive — one `idle` command and one state per controller
+/// cycle, so the controller's watchdog (10 Hz) does not stop it — while `work` runs on
+/// another thread (a feasibility check, a long computation). Returns `work`'s result.
+pub fn while_fed<T: Send>(
+    ctrl: &mut RobotControl,
+    work: impl FnOnce() -> T + Send,
+) -> anyhow::Result<T> {
+    std::thread::scope(|scope| {
+        let job = scope.spawn(work);
+        while !job.is_finished() {
+            keep_alive(ctrl)?;
+        }
+        job.join()
+            .map_err(|_| anyhow::anyhow!("the background computation panicked"))
+    })
+}
+
+/// One controller cycle without a new target: the watchdog is fed, the state read (blocks
+/// until the next state, 2 ms on a robot).
+pub fn keep_alive(ctrl: &mut RobotControl) -> anyhow::Result<()> {
+    ctrl.idle()?;
+    ctrl.state()?;
+    Ok(())
 }
 
 /// Checks before a run that θ is feasible on the UR5e: the nominal rollout (still hand) at the

@@ -13,7 +13,12 @@
 //! The whole state (GLISp's, the runs so far) is written atomically to `DIR/session.json` after
 //! the static test, every answer and the optimised test, so `copaint session` on the same
 //! folder resumes where it stopped, whatever stopped it (end of input, Ctrl-C, `kill -9`, a
-//! power cut): at worst the run in progress is repeated.
+//! power cut): at worst the runs since the last saved step are repeated (two in the first
+//! iteration, which runs θ_1 and θ_2).
+//!
+//! Between runs — while the operator answers, while θ is checked, while it waits for the
+//! hand — the session keeps the robot's control program alive (one idle command per
+//! controller cycle), so the controller's 10 Hz watchdog does not stop it.
 
 use crate::hand::{CsvHand, HandSpec, UdpHand};
 use crate::runner::{self, HandInput, RunOptions};
@@ -23,7 +28,11 @@ use glis::{Answer, Bounds, Glisp, Preference, Settings};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Duration;
+
+/// The static test's default length (s): a run at the middle of the paper's τ̄ range.
+const DEFAULT_STATIC_S: f64 = 1.0 / 0.06;
 
 /// Format version of `session.json`.
 pub const SESSION_FORMAT_VERSION: u32 = 1;
@@ -67,12 +76,14 @@ pub struct SessionArgs {
     /// Seconds without hand data after which it is stale (udp).
     #[arg(long, default_value_t = 0.2)]
     pub hand_timeout: f64,
-    /// Length of the static test (s); the demonstration's duration when omitted.
+    /// Length of the static test (s, 1–600); default 16.7 s, a run at the middle of the
+    /// paper's τ̄ range (1/0.06).
     #[arg(long, value_name = "SECONDS")]
     pub static_seconds: Option<f64>,
-    /// For the metrics at the end.
-    #[command(flatten)]
-    pub base: crate::metrics::BaseHeightArg,
+    /// Height of the robot base frame's origin above the floor (m), for the metrics; saved
+    /// with the session (default 0).
+    #[arg(long, value_name = "METRES", allow_negative_numbers = true)]
+    pub base_height: Option<f64>,
 }
 
 /// One run of the session.
@@ -110,6 +121,9 @@ pub struct SessionFile {
     pub runs: Vec<SessionRun>,
     /// Answers given so far, in order (`better`, `same`, `worse`).
     pub answers: Vec<Preference>,
+    /// Height of the robot base frame's origin above the floor (m).
+    #[serde(default)]
+    pub base_height_m: f64,
     /// The static test, once done.
     #[serde(default)]
     pub static_test: Option<SessionRun>,
@@ -154,20 +168,25 @@ fn load_model(path: Option<&Path>) -> anyhow::Result<CartesianDmp> {
     }
 }
 
-/// Reads one answer line; `None` at the end of input.
+/// Reads one answer line from `input` (lines from a reader thread); `None` at the end of
+/// input. `tick` runs while no line has arrived (it keeps the robot alive).
 fn prompt(
-    input: &mut dyn BufRead,
+    input: &Receiver<String>,
     out: &mut dyn Write,
     question: &str,
     choices: &[(&str, &str)],
+    tick: &mut dyn FnMut() -> anyhow::Result<()>,
 ) -> anyhow::Result<Option<String>> {
     loop {
         write!(out, "{question} ")?;
         out.flush()?;
-        let mut line = String::new();
-        if input.read_line(&mut line)? == 0 {
-            return Ok(None);
-        }
+        let line = loop {
+            match input.try_recv() {
+                Ok(line) => break line,
+                Err(TryRecvError::Empty) => tick()?,
+                Err(TryRecvError::Disconnected) => return Ok(None),
+            }
+        };
         let l = line.trim().to_lowercase();
         for (key, value) in choices {
             if l == *key || l == *value || (!l.is_empty() && value.starts_with(&l)) {
@@ -193,16 +212,33 @@ fn connect(args: &SessionArgs, model: &CartesianDmp) -> anyhow::Result<runner::R
 
 /// Runs `copaint session` reading answers from standard input.
 pub fn run(args: SessionArgs) -> anyhow::Result<()> {
-    let stdin = std::io::stdin();
-    let mut input = stdin.lock();
     let mut out = std::io::stdout();
-    run_with(&args, &mut input, &mut out)
+    run_with(
+        &args,
+        &lines(std::io::BufReader::new(std::io::stdin())),
+        &mut out,
+    )
+}
+
+/// The lines of `reader`, read on a thread of their own (so that the session can keep the
+/// robot alive while it waits); the channel closes at the end of input or on a read error.
+pub fn lines(reader: impl BufRead + Send + 'static) -> Receiver<String> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in reader.lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
 }
 
 /// The session loop with explicit input and output (tests drive it with scripted answers).
 pub fn run_with(
     args: &SessionArgs,
-    input: &mut dyn BufRead,
+    input: &Receiver<String>,
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
     if !(args.height.is_finite() && args.height > 0.3) {
@@ -213,6 +249,10 @@ pub fn run_with(
     }
     if matches!(args.hand, HandSpec::Virtual) {
         bail!("--hand virtual is the demo's operator; a session needs csv:FILE or udp:HOST:PORT");
+    }
+    let static_s = args.static_seconds.unwrap_or(DEFAULT_STATIC_S);
+    if !(static_s.is_finite() && (1.0..=600.0).contains(&static_s)) {
+        bail!("--static-seconds {static_s}: must be in [1, 600]");
     }
     std::fs::create_dir_all(&args.dir)
         .with_context(|| format!("creating {}", args.dir.display()))?;
@@ -226,6 +266,21 @@ pub fn run_with(
                     path.display(),
                     f.participant,
                     args.participant
+                );
+            }
+            if f.height_m != args.height {
+                bail!(
+                    "{} was started with --height {}, not {}",
+                    path.display(),
+                    f.height_m,
+                    args.height
+                );
+            }
+            if let Some(b) = args.base_height.filter(|b| *b != f.base_height_m) {
+                bail!(
+                    "{} was started with --base-height {}, not {b}",
+                    path.display(),
+                    f.base_height_m
                 );
             }
             let opt = Glisp::from_value(f.glis.clone())
@@ -259,6 +314,7 @@ pub fn run_with(
                 glis: serde_json::to_value(opt.state())?,
                 runs: Vec::new(),
                 answers: Vec::new(),
+                base_height_m: args.base_height.unwrap_or(0.0),
                 static_test: None,
                 optimized_test: None,
             };
@@ -266,19 +322,22 @@ pub fn run_with(
             (f, opt)
         }
     };
-    if opt.is_done() && file.optimized_test.is_some() {
+    let legacy = file.static_test.is_none() && !file.runs.is_empty();
+    if opt.is_done() && (file.optimized_test.is_some() || legacy) {
         writeln!(out, "the session is complete")?;
         print_best(out, &opt)?;
         print_metrics(out, args, &file)?;
         return Ok(());
     }
-    let static_s = match args.static_seconds {
-        Some(s) if !(s.is_finite() && s > 0.0 && s <= 600.0) => {
-            bail!("--static-seconds {s}: must be in (0, 600]")
-        }
-        Some(s) => s,
-        None => model.demo_duration_s(),
-    };
+    // A session file from before the static test existed, already under way: it goes on
+    // without the static and optimised tests.
+    let protocol = file.static_test.is_some() || file.runs.is_empty();
+    if !protocol {
+        writeln!(
+            out,
+            "this session started without a static test: no static / optimised test, no metrics"
+        )?;
+    }
     let mut robot = connect(args, &model)?;
     let mut hand = match &args.hand {
         HandSpec::Csv(p) => LiveHand::Csv(CsvHand::read(p)?),
@@ -295,8 +354,9 @@ pub fn run_with(
         robot: &mut robot,
         hand: &mut hand,
         opts: &opts,
+        lockstep: args.lockstep,
     };
-    if file.static_test.is_none() {
+    if protocol && file.static_test.is_none() {
         writeln!(
             out,
             "static test: the robot holds the piece still for {static_s:.1} s (paint as usual)"
@@ -336,17 +396,20 @@ pub fn run_with(
             writeln!(out, "  told GLISp: infeasible (worse)")?;
             Answer::new(Preference::Worse).infeasible()
         } else {
+            let mut tick = || ctx.keep_alive();
             let asked = match prompt(
                 input,
                 out,
                 "Was this run better, as good as, or worse than the best so far? [b/s/w]",
                 &[("b", "better"), ("s", "same"), ("w", "worse")],
+                &mut tick,
             )? {
                 Some(pref) => prompt(
                     input,
                     out,
                     "Was it feasible (could you paint)? [y/n]",
                     &[("y", "yes"), ("n", "no")],
+                    &mut tick,
                 )?
                 .map(|feasible| (pref, feasible)),
                 None => None,
@@ -375,6 +438,10 @@ pub fn run_with(
         file.answers.push(answer.preference);
         file.glis = serde_json::to_value(opt.state())?;
         save(&path, &file)?;
+    }
+    if !protocol {
+        writeln!(out, "the session is complete")?;
+        return print_best(out, &opt);
     }
     let best = opt
         .best()
@@ -410,9 +477,21 @@ struct RunContext<'a> {
     robot: &'a mut runner::Robot,
     hand: &'a mut LiveHand,
     opts: &'a RunOptions,
+    /// The simulator runs in lockstep: keeping it alive needs no 500 Hz loop.
+    lockstep: bool,
 }
 
 impl RunContext<'_> {
+    /// One controller cycle without a target (in lockstep, also a short sleep: the simulated
+    /// clock need not race while a person thinks).
+    fn keep_alive(&mut self) -> anyhow::Result<()> {
+        runner::keep_alive(&mut self.robot.ctrl)?;
+        if self.lockstep {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Ok(())
+    }
+
     /// Checks and executes one run (θ, or the static test's hold of the start pose for
     /// `hold_s`) and writes its hand trace to `DIR/trace`.
     fn execute(
@@ -437,7 +516,11 @@ impl RunContext<'_> {
             hand_trace: None,
         };
         if hold_s.is_none() {
-            if let Some(v) = runner::preflight(self.model, theta, &self.robot.start_q, self.opts)? {
+            let (model, start, opts) = (self.model, self.robot.start_q, self.opts);
+            let check = runner::while_fed(&mut self.robot.ctrl, || {
+                runner::preflight(model, theta, &start, opts)
+            })?;
+            if let Some(v) = check? {
                 writeln!(out, "  infeasible on the UR5e, not executed: {v}")?;
                 run.infeasible = Some(v);
                 return Ok(run);
@@ -451,7 +534,10 @@ impl RunContext<'_> {
             }
             LiveHand::Udp(h) => {
                 writeln!(out, "  waiting for the hand (align it with the piece)…")?;
-                let q0 = h.wait_first(Duration::from_secs(30))?.quat;
+                let ctrl = &mut self.robot.ctrl;
+                let q0 = h
+                    .wait_first(Duration::from_secs(30), &mut || runner::keep_alive(ctrl))?
+                    .quat;
                 (HandInput::Udp(h), q0)
             }
         };
@@ -483,14 +569,21 @@ impl RunContext<'_> {
             writeln!(out, "  stopped: {why}")?;
             run.infeasible = Some(why.clone());
         }
+        // A trace that cannot be written is reported, not fatal: the run's answer still counts.
         let path = self.dir.join(trace);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("creating {}", parent.display()))?;
+        let written = path
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .map_err(anyhow::Error::from)
+            .and_then(|()| crate::trajcsv::write_trajectory(&path, &rec.hand_trajectory()));
+        match written {
+            Ok(()) => run.hand_trace = Some(trace.to_string()),
+            Err(e) => writeln!(
+                out,
+                "  could not write the hand trace {}: {e:#}",
+                path.display()
+            )?,
         }
-        crate::trajcsv::write_trajectory(&path, &rec.hand_trajectory())
-            .with_context(|| format!("writing the hand trace {}", path.display()))?;
-        run.hand_trace = Some(trace.to_string());
         Ok(run)
     }
 }
@@ -514,17 +607,22 @@ fn print_metrics(
         )?;
         return Ok(());
     };
-    let has_pos = |p: &Path| {
-        crate::trajcsv::read_trajectory(p).is_ok_and(|t| t.pos.is_some() && !t.t.is_empty())
-    };
-    if !(has_pos(&s) && has_pos(&o)) {
-        writeln!(
-            out,
-            "no ergonomics metrics: the hand source gave no positions (the metrics need x,y,z)"
-        )?;
-        return Ok(());
+    for p in [&s, &o] {
+        let why = match crate::trajcsv::read_trajectory(p) {
+            Err(e) => Some(format!("{e:#}")),
+            Ok(t) if t.t.is_empty() => Some(format!("{} holds no hand readings", p.display())),
+            Ok(t) if t.pos.is_none() => Some(format!(
+                "{}: the hand source gave no positions (the metrics need x,y,z)",
+                p.display()
+            )),
+            Ok(_) => None,
+        };
+        if let Some(why) = why {
+            writeln!(out, "no ergonomics metrics: {why}")?;
+            return Ok(());
+        }
     }
-    match crate::metrics::report_text(&s, &o, file.height_m, args.base.base_height) {
+    match crate::metrics::report_text(&s, &o, file.height_m, file.base_height_m) {
         Ok(text) => write!(out, "\nergonomics, static vs optimised test:\n{text}")?,
         Err(e) => writeln!(out, "no ergonomics metrics: {e:#}")?,
     }
@@ -540,4 +638,57 @@ fn print_best(out: &mut dyn Write, opt: &Glisp) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Instant;
+
+    /// Against the real-time simulator (its watchdog stops the program after 100 ms without
+    /// commands): unfed, the program stops; a slow check under `while_fed` and a late answer
+    /// under `prompt` keep it running.
+    #[test]
+    fn the_robot_is_kept_alive_while_the_session_waits() {
+        let model = crate::study::demo_model().unwrap();
+        let mut robot = runner::connect_sim(&model, false).unwrap();
+        runner::keep_alive(&mut robot.ctrl).unwrap();
+
+        let slow = runner::while_fed(&mut robot.ctrl, || {
+            std::thread::sleep(Duration::from_millis(400));
+            7
+        })
+        .unwrap();
+        assert_eq!(slow, 7);
+        // 300 cycles: past any state queued while the program still ran.
+        let alive = |ctrl: &mut ur_rtde::control::RobotControl| {
+            (0..300).all(|_| runner::keep_alive(ctrl).is_ok())
+        };
+        assert!(alive(&mut robot.ctrl), "stopped during a fed 0.4 s check");
+
+        let (tx, rx) = std::sync::mpsc::channel();
+        let answer = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(400));
+            tx.send("b".to_string()).unwrap();
+        });
+        let mut out = Vec::new();
+        let t0 = Instant::now();
+        let mut tick = || runner::keep_alive(&mut robot.ctrl);
+        let got = prompt(&rx, &mut out, "?", &[("b", "better")], &mut tick).unwrap();
+        answer.join().unwrap();
+        assert_eq!(got.as_deref(), Some("better"));
+        assert!(t0.elapsed() >= Duration::from_millis(350));
+        // The channel closed: end of input.
+        assert_eq!(
+            prompt(&rx, &mut out, "?", &[("b", "better")], &mut tick).unwrap(),
+            None
+        );
+        assert!(alive(&mut robot.ctrl), "stopped during a 0.4 s question");
+
+        // Unfed for 0.4 s, the watchdog stops the program.
+        std::thread::sleep(Duration::from_millis(400));
+        // (States queued while it still ran come first.)
+        let stopped = (0..1000).any(|_| runner::keep_alive(&mut robot.ctrl).is_err());
+        assert!(stopped, "the watchdog did not stop the program");
+    }
 }

@@ -125,10 +125,12 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
         // The hand aligned with the piece's start orientation, turning slowly about z.
         let q0 =
             nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0);
+        // Datagram k is at height z = 0.4 + k mm, so the trace shows which ones it kept.
         let reading = |t: f64| {
             let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.02 * t) * q0;
+            let z = 0.4 + t / 0.005 * 1e-3;
             format!(
-                r#"{{"t":{t},"q":[{},{},{},{}],"p":[0.1,0.9,0.4]}}"#,
+                r#"{{"t":{t},"q":[{},{},{},{}],"p":[0.1,0.9,{z}]}}"#,
                 q.i, q.j, q.k, q.w
             )
         };
@@ -183,7 +185,8 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
     assert!(hand["malformed"].as_u64().unwrap() >= 2, "{hand}");
     assert!(hand["stale_cycles"].as_u64().unwrap() > 0, "{hand}");
     assert!(hand["stale_events"].as_u64().unwrap() >= 1, "{hand}");
-    // The hand trace: each valid datagram the run saw, once, with its position, in time order.
+    // The hand trace: the datagrams the run saw, each once (z strictly increases: no
+    // reading repeated on a stale or an unchanged cycle), with their positions.
     let text = std::fs::read_to_string(tmp.path().join("hand.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("t,x,y,z,qx,qy,qz,qw"));
@@ -192,8 +195,23 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
         .collect();
     assert!(!rows.is_empty());
     assert!(rows.len() as u64 <= hand["received"].as_u64().unwrap());
-    assert!(rows.windows(2).all(|w| w[0][0] < w[1][0]), "times increase");
-    assert!(rows.iter().all(|r| r[1..4] == [0.1, 0.9, 0.4]), "positions");
+    // (The start-up datagrams all carry k = 0.)
+    let later: Vec<f64> = rows.iter().map(|r| r[3]).filter(|&z| z > 0.4).collect();
+    assert!(!later.is_empty());
+    assert!(
+        later.windows(2).all(|w| w[0] < w[1]),
+        "a reading repeated or out of order"
+    );
+    assert!(rows.iter().all(|r| r[1..3] == [0.1, 0.9]), "positions");
+    // Datagram k carries z = 0.4 + k mm exactly as sent.
+    for r in &rows {
+        let k = (r[3] - 0.4) * 1e3;
+        assert!(
+            (k - k.round()).abs() < 1e-6 && k.round() <= 399.0,
+            "z {}",
+            r[3]
+        );
+    }
     // The trajectory file: the robot followed the c-shape (x spans ≈ 0.5 m).
     let traj = std::fs::read_to_string(tmp.path().join("traj.csv")).unwrap();
     let xs: Vec<f64> = traj

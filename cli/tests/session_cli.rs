@@ -74,6 +74,20 @@ fn session(dir: &Path, hand: &Path) -> Child {
         .unwrap()
 }
 
+/// A session on the simulator with `args` that must fail: its standard error.
+fn refused(dir: &Path, args: &[&str], hand: &Path) -> String {
+    let out = Command::new(BIN)
+        .args(["session", "--dir"])
+        .arg(dir)
+        .args(args)
+        .args(["--sim", "--hand"])
+        .arg(format!("csv:{}", hand.display()))
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "{args:?} was accepted");
+    String::from_utf8_lossy(&out.stderr).to_string()
+}
+
 fn answers_saved(dir: &Path) -> usize {
     std::fs::read_to_string(dir.join("session.json"))
         .ok()
@@ -236,31 +250,39 @@ fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
     assert_eq!((rows, header.as_str()), (120, "t,qx,qy,qz,qw"));
 
     // Another participant's folder.
-    let out = Command::new(BIN)
-        .args(["session", "--dir"])
-        .arg(&dir)
-        .args(["--participant", "P2", "--height", "1.7", "--sim", "--hand"])
-        .arg(format!("csv:{}", hand.display()))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&dir, &["--participant", "P2", "--height", "1.7"], &hand);
     assert!(err.contains("belongs to participant \"P1\""), "{err}");
+
+    // The same participant with another height: refused (the metrics use the saved one).
+    let err = refused(&dir, &["--participant", "P1", "--height", "1.7"], &hand);
+    assert!(
+        err.contains("was started with --height 1.8, not 1.7"),
+        "{err}"
+    );
+
+    // A static test shorter than 1 s is refused before anything is written.
+    let fresh = tmp.path().join("short");
+    let short = [
+        "--participant",
+        "P3",
+        "--height",
+        "1.8",
+        "--static-seconds",
+        "0.5",
+    ];
+    let err = refused(&fresh, &short, &hand);
+    assert!(
+        err.contains("--static-seconds 0.5: must be in [1, 600]"),
+        "{err}"
+    );
+    assert!(!fresh.join("session.json").exists());
 
     // A truncated state file is an error that names it, and is left as it was.
     let path = dir.join("session.json");
     let text = std::fs::read_to_string(&path).unwrap();
     std::fs::write(&path, &text[..text.len() / 2]).unwrap();
     let before = std::fs::read(&path).unwrap();
-    let out = Command::new(BIN)
-        .args(["session", "--dir"])
-        .arg(&dir)
-        .args(["--participant", "P1", "--height", "1.8", "--sim", "--hand"])
-        .arg(format!("csv:{}", hand.display()))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&dir, &["--participant", "P1", "--height", "1.8"], &hand);
     assert!(
         err.contains("session.json") && err.contains("not a copaint session file"),
         "{err}"
