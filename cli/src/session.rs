@@ -392,9 +392,19 @@ pub fn run_with(
             }
             file.runs.push(run);
         }
+        // θ_1 (GLISp's first sample, the incumbent until beaten) was stopped as infeasible.
+        let incumbent_infeasible = opt.best_index() == Some(0)
+            && file.runs.first().is_some_and(|r| r.infeasible.is_some());
         let answer = if !candidate_feasible {
             writeln!(out, "  told GLISp: infeasible (worse)")?;
             Answer::new(Preference::Worse).infeasible()
+        } else if incumbent_infeasible {
+            // As in the demo: a feasible run is better than an infeasible incumbent.
+            writeln!(
+                out,
+                "  told GLISp: better (the best so far, θ_1, was infeasible)"
+            )?;
+            Answer::new(Preference::Better)
         } else {
             let mut tick = || ctx.keep_alive();
             let asked = match prompt(
@@ -445,8 +455,27 @@ pub fn run_with(
     }
     let best = opt
         .best()
-        .context("the session ended without a feasible θ* for the optimised test")?
+        .context("the session ended without a θ* for the optimised test")?
         .to_vec();
+    if opt.best_index() == Some(0) && file.runs.first().is_some_and(|r| r.infeasible.is_some()) {
+        // Nothing beat θ_1 and θ_1 was infeasible: there is no θ* to test.
+        writeln!(
+            out,
+            "no optimised test: every run was infeasible, θ* = θ_1 was stopped too"
+        )?;
+        file.optimized_test = Some(SessionRun {
+            theta: best,
+            executed: false,
+            infeasible: Some("θ* (θ_1) was infeasible: not run".into()),
+            missed_cycles: 0,
+            hand_malformed: 0,
+            hand_stale_cycles: 0,
+            hand_trace: None,
+        });
+        save(&path, &file)?;
+        writeln!(out, "the session is complete")?;
+        return Ok(());
+    }
     writeln!(
         out,
         "optimised test: θ* = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}] ({:.1} s)",

@@ -232,6 +232,66 @@ fn killed_at_a_random_answer_and_resumed_ends_like_an_uninterrupted_session() {
     assert_eq!(comparable(state(&cut)), comparable(reference));
 }
 
+/// A two-run session (`--budget 2`) with `seed`, no answers on stdin: its output.
+fn two_runs(dir: &Path, hand: &Path, seed: &str) -> String {
+    let child = Command::new(BIN)
+        .args(["session", "--dir"])
+        .arg(dir)
+        .args([
+            "--participant",
+            "P9",
+            "--height",
+            "1.8",
+            "--sim",
+            "--lockstep",
+        ])
+        .arg("--hand")
+        .arg(format!("csv:{}", hand.display()))
+        .args(["--budget", "2", "--initial", "2", "--seed", seed])
+        .args(["--static-seconds", "2"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    finish(child, &[])
+}
+
+#[test]
+fn an_infeasible_first_run_is_beaten_by_a_feasible_one_and_never_tested_as_theta_star() {
+    let tmp = tempfile::tempdir().unwrap();
+    let hand = hand_trace(tmp.path());
+    // Seed 3 (a deterministic lockstep run): θ_1 hits a joint speed limit, θ_2 is feasible;
+    // GLISp is told "better" without a question, and θ_2 is the optimised test.
+    let dir = tmp.path().join("s3");
+    let out = two_runs(&dir, &hand, "3");
+    assert!(
+        out.contains("told GLISp: better (the best so far, θ_1, was infeasible)"),
+        "{out}"
+    );
+    assert!(!out.contains("Was this run better"), "{out}");
+    let st = state(&dir);
+    assert!(st["runs"][0]["infeasible"].is_string(), "{st}");
+    assert_eq!(st["optimized_test"]["theta"], st["runs"][1]["theta"]);
+    assert_eq!(st["optimized_test"]["executed"], true);
+    // Seed 1: both runs infeasible; θ* would be the infeasible θ_1: no optimised test.
+    let dir = tmp.path().join("s1");
+    let out = two_runs(&dir, &hand, "1");
+    assert!(
+        out.contains("no optimised test: every run was infeasible"),
+        "{out}"
+    );
+    let st = state(&dir);
+    assert_eq!(st["optimized_test"]["executed"], false);
+    assert!(!dir.join("optimized.csv").exists());
+    // Complete: a rerun only says so.
+    let out = two_runs(&dir, &hand, "1");
+    assert!(
+        out.contains("the session is complete") && !out.contains("run 1/2"),
+        "{out}"
+    );
+}
+
 #[test]
 fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
