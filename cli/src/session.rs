@@ -389,12 +389,14 @@ pub fn run_with(
             let run = ctx.execute(Some(th), None, &trace, out)?;
             if i + 1 == thetas.len() {
                 candidate_feasible = run.infeasible.is_none();
+            } else if run.infeasible.is_some() {
+                // θ_1, the first incumbent, was stopped: GLISp learns it is infeasible.
+                opt.mark_incumbent_infeasible()?;
             }
             file.runs.push(run);
         }
-        // θ_1 (GLISp's first sample, the incumbent until beaten) was stopped as infeasible.
-        let incumbent_infeasible = opt.best_index() == Some(0)
-            && file.runs.first().is_some_and(|r| r.infeasible.is_some());
+        // θ* is still θ_1, which was stopped as infeasible.
+        let incumbent_infeasible = !best_is_feasible(&opt);
         let answer = if !candidate_feasible {
             writeln!(out, "  told GLISp: infeasible (worse)")?;
             Answer::new(Preference::Worse).infeasible()
@@ -457,7 +459,7 @@ pub fn run_with(
         .best()
         .context("the session ended without a θ* for the optimised test")?
         .to_vec();
-    if opt.best_index() == Some(0) && file.runs.first().is_some_and(|r| r.infeasible.is_some()) {
+    if !best_is_feasible(&opt) {
         // Nothing beat θ_1 and θ_1 was infeasible: there is no θ* to test.
         writeln!(
             out,
@@ -491,6 +493,13 @@ pub fn run_with(
     print_best(out, &opt)?;
     print_metrics(out, args, &file)?;
     Ok(())
+}
+
+/// Whether `θ*` is feasible (it is not while it is a `θ_1` marked infeasible).
+fn best_is_feasible(opt: &Glisp) -> bool {
+    opt.best_index()
+        .and_then(|i| opt.samples().get(i))
+        .is_some_and(|s| s.feasible)
 }
 
 /// The session's hand source.

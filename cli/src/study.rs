@@ -340,6 +340,9 @@ pub fn run_study(cfg: &StudyConfig, progress: &mut dyn Progress) -> anyhow::Resu
             if costs.is_empty() {
                 // The first comparison is θ1 vs θ2: run the incumbent θ1 first.
                 let (it, c) = evaluate(&q.incumbent, &mut robot, progress)?;
+                if c.is_none() {
+                    opt.mark_incumbent_infeasible()?;
+                }
                 iterations.push(it);
                 costs.push(c);
             }

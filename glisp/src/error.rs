@@ -159,6 +159,18 @@ pub enum GlispError {
         /// Answers so far.
         answers: usize,
     },
+    /// [`crate::Glisp::mark_incumbent_infeasible`] outside the first comparison (`θ_1` is the
+    /// only sample that is never a candidate, so the only one labelled this way).
+    #[error(
+        "the incumbent can be marked infeasible only while the first query (θ_2 vs θ_1) is \
+         pending (answers so far: {answers}, query pending: {pending})"
+    )]
+    NotFirstComparison {
+        /// Answers so far.
+        answers: usize,
+        /// Whether a query was pending.
+        pending: bool,
+    },
     /// `tell` was called a second time for the same query.
     #[error("query {iteration} was already answered: call ask for the next one")]
     AlreadyAnswered {

@@ -300,8 +300,10 @@ impl Glisp {
         self.state.answers.len() + 1 >= self.state.settings.budget
     }
 
-    /// `θ*`, the best tested parameters (`None` before the first `ask`). Never an
-    /// infeasible sample; only a strict "better" moves it.
+    /// `θ*`, the best tested parameters (`None` before the first `ask`). Only a strict
+    /// "better" of a feasible candidate moves it; it is never an infeasible candidate (the one
+    /// exception: `θ_1` marked by [`Glisp::mark_incumbent_infeasible`] stays `θ*` until a
+    /// feasible sample arrives).
     pub fn best(&self) -> Option<&[f64]> {
         self.state
             .samples
@@ -323,7 +325,7 @@ impl Glisp {
             .iter()
             .map(|c| {
                 let cand = &s[c.candidate];
-                if c.preference == Preference::Better && cand.feasible {
+                if cand.feasible && (c.preference == Preference::Better || !s[best].feasible) {
                     best = c.candidate;
                 }
                 Step {
@@ -586,10 +588,46 @@ impl Glisp {
             incumbent: self.state.best,
             preference: answer.preference,
         });
-        if answer.preference == Preference::Better && feasible {
+        // A feasible candidate moves θ* if it is better, or if θ* is the infeasible θ_1.
+        let incumbent_feasible = self.state.samples[self.state.best].feasible;
+        if feasible && (answer.preference == Preference::Better || !incumbent_feasible) {
             self.state.best = c;
         }
         self.state.pending = false;
+        Ok(())
+    }
+
+    /// Labels `θ_1`, the incumbent of the first comparison, infeasible (it is never a
+    /// candidate, so `tell` cannot label it): call it while the first query is pending, e.g.
+    /// when the robot had to stop θ_1's run. Until a feasible sample arrives `θ*` stays `θ_1`
+    /// (check [`Sample::feasible`] of [`Glisp::best_index`]); the first feasible candidate then
+    /// becomes `θ*` whatever the answer. Idempotent.
+    ///
+    /// # Errors
+    /// [`GlispError::NotFirstComparison`] at any other time; nothing changes.
+    ///
+    /// # Examples
+    /// ```
+    /// use glis::{Answer, Bounds, Glisp, Preference, Settings};
+    /// let b = Bounds::new(vec![0.0], vec![1.0])?;
+    /// let mut opt = Glisp::new(b, Settings { budget: 5, ..Default::default() })?;
+    /// assert!(opt.mark_incumbent_infeasible().is_err()); // no query yet
+    /// opt.ask()?;
+    /// opt.mark_incumbent_infeasible()?; // θ_1's run was stopped
+    /// opt.tell(Answer::new(Preference::Worse))?; // θ_2 ran, feasible
+    /// assert_eq!(opt.best_index(), Some(1));
+    /// assert!(!opt.samples()[0].feasible);
+    /// # Ok::<(), glis::GlispError>(())
+    /// ```
+    pub fn mark_incumbent_infeasible(&mut self) -> Result<(), GlispError> {
+        let answers = self.state.answers.len();
+        if !(self.state.pending && answers == 0) {
+            return Err(GlispError::NotFirstComparison {
+                answers,
+                pending: self.state.pending,
+            });
+        }
+        self.state.samples[0].feasible = false;
         Ok(())
     }
 

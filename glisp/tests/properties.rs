@@ -441,3 +441,54 @@ fn finds_a_good_point_of_a_smooth_function() {
     assert!(f(&best) <= best_initial, "{} > {}", f(&best), best_initial);
     assert!(f(&best) < 0.05, "f(best) = {}", f(&best));
 }
+
+#[test]
+fn an_infeasible_first_sample_is_labelled_and_beaten_by_the_first_feasible_one() {
+    let b = Bounds::new(vec![0.0, 0.0], vec![1.0, 1.0]).unwrap();
+    let mut g = Glisp::new(b, small(8, 5)).unwrap();
+    // Only while the first query is pending; otherwise an error that changes nothing.
+    let fresh = g.to_json().unwrap();
+    assert!(matches!(
+        g.mark_incumbent_infeasible(),
+        Err(GlispError::NotFirstComparison {
+            answers: 0,
+            pending: false
+        })
+    ));
+    assert_eq!(g.to_json().unwrap(), fresh);
+    g.ask().unwrap();
+    g.mark_incumbent_infeasible().unwrap();
+    g.mark_incumbent_infeasible().unwrap(); // idempotent
+    assert!(!g.samples()[0].feasible);
+    // Saved and loaded with the label.
+    let mut g = Glisp::from_json(&g.to_json().unwrap()).unwrap();
+    assert!(!g.samples()[0].feasible);
+    // θ_2 infeasible too: θ* stays θ_1 (nothing feasible yet).
+    g.tell(Answer::new(Preference::Worse).infeasible()).unwrap();
+    assert_eq!(g.best_index(), Some(0));
+    let answered = g.to_json().unwrap();
+    assert!(matches!(
+        g.mark_incumbent_infeasible(),
+        Err(GlispError::NotFirstComparison {
+            answers: 1,
+            pending: false
+        })
+    ));
+    assert_eq!(g.to_json().unwrap(), answered);
+    g.ask().unwrap();
+    let pending = g.to_json().unwrap();
+    assert!(g.mark_incumbent_infeasible().is_err());
+    assert_eq!(g.to_json().unwrap(), pending);
+    // θ_3 feasible, answered "worse": it still becomes θ* (θ_1 is infeasible) …
+    g.tell(Answer::new(Preference::Worse)).unwrap();
+    assert_eq!(g.best_index(), Some(2));
+    // … and afterwards only a strict "better" of a feasible candidate moves θ*.
+    g.ask().unwrap();
+    g.tell(Answer::new(Preference::Worse)).unwrap();
+    assert_eq!(g.best_index(), Some(2));
+    // The history agrees with best().
+    let hist = g.history();
+    assert_eq!(hist[0].best, g.samples()[0].theta);
+    assert_eq!(hist[1].best, g.samples()[2].theta);
+    assert_eq!(hist.last().unwrap().best, g.best().unwrap().to_vec());
+}
