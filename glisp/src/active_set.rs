@@ -64,8 +64,8 @@ pub(crate) struct Dual {
     /// `c_h / λ`.
     cap: Vec<f64>,
     sigma: f64,
-    /// Sample indices of each answer (to drop the answers of a left-out sample).
-    members: Vec<(usize, usize)>,
+    /// The answers (to drop those of a left-out sample).
+    pairs: Vec<Pair>,
 }
 
 /// A certified solution.
@@ -101,20 +101,13 @@ impl Dual {
         let mut d = Mat::<f64>::zeros(n, m);
         let mut same = Vec::with_capacity(m);
         let mut cap = Vec::with_capacity(m);
-        let mut members = Vec::with_capacity(m);
         for (h, p) in pairs.iter().enumerate() {
             let (i, j) = p.ordered().unwrap_or((p.first, p.second));
             for k in 0..n {
                 d[(k, h)] = phi[(i, k)] - phi[(j, k)];
             }
             same.push(p.ordered().is_none());
-            let c = if p.first == best || p.second == best {
-                best_pair_weight
-            } else {
-                1.0
-            };
-            cap.push(c / lambda);
-            members.push((p.first, p.second));
+            cap.push(p.slack_weight(best, best_pair_weight) / lambda);
         }
         let g = d.transpose() * &d;
         Some(Dual {
@@ -124,7 +117,7 @@ impl Dual {
             same,
             cap,
             sigma,
-            members,
+            pairs: pairs.to_vec(),
         })
     }
 
@@ -152,7 +145,7 @@ impl Dual {
     pub(crate) fn solve(&self, leave_out: Option<usize>, start: &[State]) -> Option<DualSolution> {
         let m = self.same.len();
         let keep: Vec<usize> = (0..m)
-            .filter(|&h| leave_out.is_none_or(|k| self.members[h].0 != k && self.members[h].1 != k))
+            .filter(|&h| leave_out.is_none_or(|k| !self.pairs[h].involves(k)))
             .collect();
         let r = keep.len();
         // Gram matrix of the kept answers without column `k`: G − d_k d_kᵀ.
@@ -411,13 +404,16 @@ impl Dual {
         steps: usize,
     ) -> Option<DualSolution> {
         let (beta, y) = self.primal(leave_out, keep, v);
+        if !beta.iter().all(|b| b.is_finite()) {
+            return None;
+        }
         let scale = self.sigma + y.iter().fold(0.0f64, |s, v| s.max(v.abs()));
         let tol = CERT_TOL * scale;
         let m = self.same.len();
         let mut slack = vec![0.0; m];
         let mut all = vec![State::Zero; m];
+        let sigma = self.sigma;
         for (a, &h) in keep.iter().enumerate() {
-            let sigma = self.sigma;
             let ok = match states[a] {
                 State::Zero if self.same[h] => y[a].abs() <= sigma + tol,
                 State::Zero => y[a] <= -sigma + tol,
@@ -431,7 +427,7 @@ impl Dual {
                     excess >= -tol
                 }
             };
-            if !ok || !beta.iter().all(|b| b.is_finite()) {
+            if !ok {
                 return None;
             }
             all[h] = states[a];
@@ -624,7 +620,7 @@ mod tests {
                 let theirs = clarabel(&phi, &pairs, best, k);
                 let kept: Vec<Pair> = pairs
                     .iter()
-                    .filter(|p| k.is_none_or(|k| p.first != k && p.second != k))
+                    .filter(|p| k.is_none_or(|k| !p.involves(k)))
                     .copied()
                     .collect();
                 // Ours is feasible with its slacks, and its objective is not above clarabel's

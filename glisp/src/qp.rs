@@ -44,6 +44,20 @@ impl Pair {
         }
     }
 
+    /// Whether sample `k` is one of the two compared.
+    pub(crate) fn involves(&self, k: usize) -> bool {
+        self.first == k || self.second == k
+    }
+
+    /// The slack weight `c_h`: `best_pair_weight` if the pair contains the current best, else 1.
+    pub(crate) fn slack_weight(&self, best: usize, best_pair_weight: f64) -> f64 {
+        if self.involves(best) {
+            best_pair_weight
+        } else {
+            1.0
+        }
+    }
+
     /// Whether surrogate values `f` (indexed by sample) reproduce this answer with margin `σ`,
     /// up to the QP's accuracy (`PREDICTION_TOL` relative to `σ`): a refit that puts the pair
     /// exactly on its margin predicts it, whichever way rounding falls.
@@ -129,12 +143,7 @@ impl Problem {
         };
         let mut q = vec![0.0; n + m];
         for (h, pr) in pairs.iter().enumerate() {
-            let c = if pr.first == best || pr.second == best {
-                p.best_pair_weight
-            } else {
-                1.0
-            };
-            q[n + h] = c * scale;
+            q[n + h] = pr.slack_weight(best, p.best_pair_weight) * scale;
         }
         Problem {
             n,
@@ -156,7 +165,7 @@ impl Problem {
         sigma: f64,
         leave_out: Option<usize>,
     ) -> (Vec<f64>, Vec<f64>) {
-        let dropped = |pr: &Pair| leave_out.is_some_and(|k| pr.first == k || pr.second == k);
+        let dropped = |pr: &Pair| leave_out.is_some_and(|k| pr.involves(k));
         // One (first, second, sign) per answer row.
         let mut row_defs = Vec::with_capacity(self.rows);
         let mut b = Vec::with_capacity(self.rows);
@@ -234,8 +243,12 @@ impl<'a> Refitter<'a> {
     /// The certified active-set solution, if the solver settles (`None`: clarabel's turn).
     /// The full problem of each `Φ` (each `ε`) starts cold; its leave-one-out refits start from its
     /// states, so the result does not depend on the order of the solves.
-    fn active_set(&mut self, phi: &Mat<f64>, leave_out: Option<usize>) -> Option<QpSolution> {
-        let key = fingerprint(phi);
+    fn active_set(
+        &mut self,
+        phi: &Mat<f64>,
+        key: u64,
+        leave_out: Option<usize>,
+    ) -> Option<QpSolution> {
         let stale = self.dual.as_ref().is_none_or(|(k, _, _)| *k != key);
         let mut full = None;
         if stale {
@@ -283,20 +296,16 @@ impl<'a> Refitter<'a> {
         let pr = &self.problem;
         let (n, m) = (pr.n, pr.m);
         let answers = self.pairs.len()
-            - leave_out.map_or(0, |k| {
-                self.pairs
-                    .iter()
-                    .filter(|p| p.first == k || p.second == k)
-                    .count()
-            });
+            - leave_out.map_or(0, |k| self.pairs.iter().filter(|p| p.involves(k)).count());
         if m == 0 {
             return Ok(QpSolution {
                 beta: vec![0.0; n],
                 slack: Vec::new(),
             });
         }
+        let key = fingerprint(phi);
         if self.params.active_set {
-            if let Some(sol) = self.active_set(phi, leave_out) {
+            if let Some(sol) = self.active_set(phi, key, leave_out) {
                 self.certified += 1;
                 return Ok(sol);
             }
@@ -335,7 +344,6 @@ impl<'a> Refitter<'a> {
         // A new Φ (another ε) gets a new clarabel setup: a data update keeps the equilibration
         // of the first setup, so reusing it across ε would make a result depend on which ε a
         // worker thread solved before.
-        let key = fingerprint(phi);
         if self.solver_phi != key {
             self.solver = None;
             self.solver_phi = key;
@@ -646,7 +654,7 @@ mod tests {
             let re = |i: usize| if i > k { i - 1 } else { i };
             let kept: Vec<Pair> = pairs
                 .iter()
-                .filter(|p| p.first != k && p.second != k)
+                .filter(|p| !p.involves(k))
                 .map(|p| Pair {
                     first: re(p.first),
                     second: re(p.second),
@@ -677,11 +685,7 @@ mod tests {
             );
             // And the masked solution is feasible for the reduced problem.
             let fm = values_at_centres(&phi, &masked.beta);
-            for (h, p) in pairs
-                .iter()
-                .enumerate()
-                .filter(|(_, p)| p.first != k && p.second != k)
-            {
+            for (h, p) in pairs.iter().enumerate().filter(|(_, p)| !p.involves(k)) {
                 let s = masked.slack[h];
                 match p.ordered() {
                     Some((bi, wi)) => assert!(fm[bi] - fm[wi] <= -0.1 + s + 1e-6),

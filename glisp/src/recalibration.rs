@@ -53,10 +53,7 @@ fn loo_errors_with(
     let phi = rbf_matrix(xs, epsilon, rbf);
     let mut errors = 0;
     for k in (0..n).filter(|&k| k != best) {
-        let dropped: Vec<&Pair> = pairs
-            .iter()
-            .filter(|p| p.first == k || p.second == k)
-            .collect();
+        let dropped: Vec<&Pair> = pairs.iter().filter(|p| p.involves(k)).collect();
         if dropped.is_empty() {
             continue;
         }
