@@ -322,16 +322,15 @@ pub fn run_with(
             (f, opt)
         }
     };
-    let legacy = file.static_test.is_none() && !file.runs.is_empty();
-    if opt.is_done() && (file.optimized_test.is_some() || legacy) {
+    // A session file from before the static test existed, already under way: it goes on
+    // without the static and optimised tests.
+    let protocol = file.static_test.is_some() || file.runs.is_empty();
+    if opt.is_done() && (file.optimized_test.is_some() || !protocol) {
         writeln!(out, "the session is complete")?;
         print_best(out, &opt)?;
         print_metrics(out, args, &file)?;
         return Ok(());
     }
-    // A session file from before the static test existed, already under way: it goes on
-    // without the static and optimised tests.
-    let protocol = file.static_test.is_some() || file.runs.is_empty();
     if !protocol {
         writeln!(
             out,
@@ -627,7 +626,7 @@ impl RunContext<'_> {
 }
 
 /// The ergonomics metrics of the static vs the optimised test, when both traces have hand
-/// positions (a note otherwise; a failure to compute them is reported, not fatal).
+/// positions (otherwise a note that says why: reported, not fatal).
 fn print_metrics(
     out: &mut dyn Write,
     args: &SessionArgs,
@@ -645,21 +644,7 @@ fn print_metrics(
         )?;
         return Ok(());
     };
-    for p in [&s, &o] {
-        let why = match crate::trajcsv::read_trajectory(p) {
-            Err(e) => Some(format!("{e:#}")),
-            Ok(t) if t.t.is_empty() => Some(format!("{} holds no hand readings", p.display())),
-            Ok(t) if t.pos.is_none() => Some(format!(
-                "{}: the hand source gave no positions (the metrics need x,y,z)",
-                p.display()
-            )),
-            Ok(_) => None,
-        };
-        if let Some(why) = why {
-            writeln!(out, "no ergonomics metrics: {why}")?;
-            return Ok(());
-        }
-    }
+    // Its errors name the file (no x,y,z columns, too few readings).
     match crate::metrics::report_text(&s, &o, file.height_m, file.base_height_m) {
         Ok(text) => write!(out, "\nergonomics, static vs optimised test:\n{text}")?,
         Err(e) => writeln!(out, "no ergonomics metrics: {e:#}")?,
