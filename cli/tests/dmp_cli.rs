@@ -12,7 +12,7 @@ fn copaint(args: &[&str]) -> Output {
 }
 
 fn shared_demo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/c_shape_demo.csv")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/c_shape_demo.csv")
 }
 
 fn rows(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {

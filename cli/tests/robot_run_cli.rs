@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_copaint");
 
 fn shared_demo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/c_shape_demo.csv")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/c_shape_demo.csv")
 }
 
 /// The shared demo translated by `off` (the demo's placement) into `dir/name`.

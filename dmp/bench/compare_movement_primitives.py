@@ -9,7 +9,7 @@ Set up (a venv outside the repository):
     python3 -m venv VENV && VENV/bin/pip install movement_primitives==0.9.1 numpy scipy pytransform3d
 Run from the workspace root:
     VENV/bin/python dmp/bench/compare_movement_primitives.py [DEMO.csv]
-(default DEMO.csv: ../shared/data/c_shape_demo.csv beside the workspace).
+(default DEMO.csv: the workspace's cli/data/c_shape_demo.csv).
 """
 import json
 import os
@@ -86,7 +86,7 @@ def measure_dmps(path):
 
 
 def main():
-    path = sys.argv[1] if len(sys.argv) > 1 else os.path.join(WORKSPACE, "..", "shared", "data", "c_shape_demo.csv")
+    path = sys.argv[1] if len(sys.argv) > 1 else os.path.join(WORKSPACE, "cli", "data", "c_shape_demo.csv")
     path = os.path.abspath(path)
     ours = measure_dmps(path)  # builds first, so that compilation does not overlap the Python timing
     mp = measure_mp(path)

@@ -1,7 +1,7 @@
 //! Criterion benchmarks: learning the shared c-shaped demonstration, one 500 Hz Cartesian step
 //! with the corrective terms active, and a whole 8 s rollout at 500 Hz.
 //!
-//! `cargo bench -p dmps --bench dmp` (reads `../shared/data/c_shape_demo.csv` when it exists,
+//! `cargo bench -p dmps --bench dmp` (reads the workspace's `cli/data/c_shape_demo.csv` when it exists,
 //! else the 100 Hz fixture in `tests/data`).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -11,7 +11,7 @@ use std::path::Path;
 
 fn demo() -> Demonstration {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let shared = root.join("../../shared/data/c_shape_demo.csv");
+    let shared = root.join("../cli/data/c_shape_demo.csv");
     let path = if shared.exists() {
         shared
     } else {

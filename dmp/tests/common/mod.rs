@@ -4,9 +4,9 @@
 use dmps::{quat, CartesianSample, Demonstration};
 use std::path::{Path, PathBuf};
 
-/// The shared c-shaped demonstration of the workspace (500 Hz, 8 s).
+/// The workspace's c-shaped demonstration (500 Hz, 8 s; the one copy, in `cli/data/`).
 pub fn shared_demo_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/c_shape_demo.csv")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../cli/data/c_shape_demo.csv")
 }
 
 /// The fixture shipped with the crate: the same demonstration at 100 Hz.
