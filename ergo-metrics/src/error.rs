@@ -75,6 +75,17 @@ pub enum MetricsError {
         /// The offending value.
         value: f64,
     },
+    /// Finite data whose statistic is not finite (e.g. coordinates near 1e300, whose squared
+    /// deviations overflow): the metric would be NaN or infinite.
+    #[error("{what}: the {statistic} is not finite ({value}); are the values in metres?")]
+    NonFiniteStatistic {
+        /// The data (e.g. `"static recording"`).
+        what: &'static str,
+        /// Which statistic (`"mean"`, `"standard deviation"`).
+        statistic: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// A field of a hand sample is NaN or infinite.
     #[error("{recording} recording, sample {index}: field `{field}` is not finite ({value})")]
     NonFiniteSample {

@@ -7,22 +7,22 @@
 )]
 
 mod bucket2;
-pub mod error;
-pub mod kmeans1d;
-pub mod lloyd;
-pub mod questionnaire;
-pub mod report;
+mod error;
+mod kmeans1d;
+mod lloyd;
+mod questionnaire;
+mod report;
 mod sort;
-pub mod stats;
-pub mod study;
+mod stats;
+mod study;
 
 pub use error::{Axis, MetricsError, Recording, SampleField};
 pub use kmeans1d::{ckmeans, two_means, Cluster, Clustering1d};
 pub use lloyd::{lloyd, LloydResult, LloydSettings};
 pub use questionnaire::{question_trends, Answer, QuestionTrends, TrendPoint};
 pub use report::{
-    lambda, xi_series, ClusterSummary, HandSample, Report, SampleCounts, Settings, Subject, XiPair,
-    DEFAULT_HEAD_HEIGHT_M,
+    lambda, lambda_x_baseline, xi_series, ClusterSummary, HandSample, Report, SampleCounts,
+    Settings, Subject, XiPair, DEFAULT_HEAD_HEIGHT_M,
 };
 pub use stats::{std_dev, Spread, XiSummary};
 pub use study::{Participant, ParticipantReport, StudyReport, StudySummary};

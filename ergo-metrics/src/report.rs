@@ -193,6 +193,14 @@ pub struct SampleCounts {
 pub struct Report {
     /// λ_x (fraction; > 0 is an improvement).
     pub lambda_x: f64,
+    /// The same 2-means λ_x of the static x against itself (fraction): what λ_x is for a
+    /// robot that changes nothing, since splitting any spread of data in two at its best cut
+    /// lowers the larger cluster's σ below the whole's (≈ +40 % for Gaussian data, ≈ +50 % for
+    /// uniform). `None` when the static x cannot be split in two clusters of the needed size.
+    /// See [`lambda_x_baseline`].
+    pub lambda_x_baseline: Option<f64>,
+    /// `λ_x − lambda_x_baseline`: the part of λ_x beyond the metric's own bias.
+    pub lambda_x_excess: Option<f64>,
     /// λ_z (fraction; > 0 is an improvement).
     pub lambda_z: f64,
     /// ξ summaries.
@@ -289,33 +297,16 @@ impl Report {
         if xi_static.std == 0.0 {
             return Err(MetricsError::ZeroStaticVariance { axis: Axis::Z });
         }
-        let split = two_means(&x_o)?;
-        let mut clusters = Vec::with_capacity(2);
-        for (cluster, c) in split.clusters.iter().enumerate() {
-            let std = match c.std(ddof) {
-                Some(s) if c.size >= need_cluster => s,
-                _ => {
-                    return Err(MetricsError::ClusterTooSmall {
-                        cluster,
-                        size: c.size,
-                        need: need_cluster,
-                    })
-                }
-            };
-            clusters.push(ClusterSummary {
-                size: c.size,
-                mean: c.mean,
-                std,
-                wcss: c.wcss,
-                min: c.min,
-                max: c.max,
-            });
-        }
-        let worst = clusters.iter().map(|c| c.std).fold(0.0, f64::max);
+        let (clusters, worst) = split_in_two(&x_o, ddof, need_cluster)?;
         let lambda_x = (x_static.std - worst) / x_static.std;
+        let lambda_x_baseline = split_in_two(&x_s, ddof, need_cluster)
+            .ok()
+            .map(|(_, worst_static)| (x_static.std - worst_static) / x_static.std);
         let lambda_z = (xi_static.std - xi_opt.std) / xi_static.std;
         Ok(Self {
             lambda_x,
+            lambda_x_baseline,
+            lambda_x_excess: lambda_x_baseline.map(|b| lambda_x - b),
             lambda_z,
             xi: XiPair {
                 static_: xi_static,
@@ -333,6 +324,86 @@ impl Report {
             },
         })
     }
+}
+
+/// Splits `x` in two by exact 2-means; returns the clusters (by increasing mean) and the larger
+/// of their standard deviations.
+fn split_in_two(
+    x: &[f64],
+    ddof: u32,
+    need_cluster: usize,
+) -> Result<(Vec<ClusterSummary>, f64), MetricsError> {
+    let split = two_means(x)?;
+    let mut clusters = Vec::with_capacity(2);
+    for (cluster, c) in split.clusters.iter().enumerate() {
+        let std = match c.std(ddof) {
+            Some(s) if c.size >= need_cluster => s,
+            _ => {
+                return Err(MetricsError::ClusterTooSmall {
+                    cluster,
+                    size: c.size,
+                    need: need_cluster,
+                })
+            }
+        };
+        if !std.is_finite() {
+            return Err(MetricsError::NonFiniteStatistic {
+                what: "a cluster of the x split",
+                statistic: "standard deviation",
+                value: std,
+            });
+        }
+        clusters.push(ClusterSummary {
+            size: c.size,
+            mean: c.mean,
+            std,
+            wcss: c.wcss,
+            min: c.min,
+            max: c.max,
+        });
+    }
+    let worst = clusters.iter().map(|c| c.std).fold(0.0, f64::max);
+    Ok((clusters, worst))
+}
+
+/// The λ_x baseline: the 2-means λ_x of a static x recording against itself,
+/// `(σ(X) − max(σ(X_1), σ(X_2))) / σ(X)` with `X` split by exact 2-means.
+///
+/// λ_x compares the whole static σ with the larger σ of the two optimised clusters, so it is
+/// positive even when the robot changes nothing: the best cut of any spread of data into two
+/// intervals leaves each with a smaller σ. Report λ_x beside this baseline (and their
+/// difference, [`Report::lambda_x_excess`]) before reading a positive λ_x as an improvement.
+///
+/// # Errors
+/// [`MetricsError::NonFiniteValue`] for NaN or infinite values; [`MetricsError::TooFewSamples`]
+/// below `2·max(2, ddof + 1)` values; [`MetricsError::ZeroStaticVariance`] for constant data;
+/// [`MetricsError::ClusterTooSmall`] when the best split leaves a cluster too small for a σ;
+/// [`MetricsError::NonFiniteStatistic`] when a σ overflows.
+///
+/// # Examples
+/// ```
+/// // Evenly spread data: the best cut halves it, each half has half the σ.
+/// let x: Vec<f64> = (0..100).map(|i| i as f64 / 99.0).collect();
+/// let b = ergo_metrics::lambda_x_baseline(&x, 0)?;
+/// assert!((b - 0.5).abs() < 0.01, "{b}");
+/// # Ok::<(), ergo_metrics::MetricsError>(())
+/// ```
+pub fn lambda_x_baseline(x: &[f64], ddof: u32) -> Result<f64, MetricsError> {
+    crate::error::check_finite(x)?;
+    let need_cluster = (ddof as usize + 1).max(2);
+    if x.len() < 2 * need_cluster {
+        return Err(MetricsError::TooFewSamples {
+            what: "static x",
+            got: x.len(),
+            need: 2 * need_cluster,
+        });
+    }
+    let whole = crate::stats::std_checked(x, ddof, "static x")?;
+    if whole == 0.0 {
+        return Err(MetricsError::ZeroStaticVariance { axis: Axis::X });
+    }
+    let (_, worst) = split_in_two(x, ddof, need_cluster)?;
+    Ok((whole - worst) / whole)
 }
 
 /// λ of one axis from plain σ values: `(σ_static − σ_opt) / σ_static`.

@@ -57,7 +57,22 @@ pub(crate) fn std_checked(
         });
     }
     let m = mean(values);
-    Ok((sum_sq_dev(values, m) / (values.len() - ddof as usize) as f64).sqrt())
+    if !m.is_finite() {
+        return Err(MetricsError::NonFiniteStatistic {
+            what,
+            statistic: "mean",
+            value: m,
+        });
+    }
+    let sd = (sum_sq_dev(values, m) / (values.len() - ddof as usize) as f64).sqrt();
+    if !sd.is_finite() {
+        return Err(MetricsError::NonFiniteStatistic {
+            what,
+            statistic: "standard deviation",
+            value: sd,
+        });
+    }
+    Ok(sd)
 }
 
 /// Summary of the shoulder ratio ξ over one recording.
@@ -125,6 +140,21 @@ mod tests {
         assert!(matches!(
             std_dev(&[1.0, f64::NAN], 0),
             Err(MetricsError::NonFiniteValue { index: 1, .. })
+        ));
+        // Finite values whose spread overflows: an error, not an infinite σ.
+        assert!(matches!(
+            std_dev(&[-1e300, 1e300], 0),
+            Err(MetricsError::NonFiniteStatistic {
+                statistic: "standard deviation",
+                ..
+            })
+        ));
+        assert!(matches!(
+            std_dev(&[f64::MAX, f64::MAX], 0),
+            Err(MetricsError::NonFiniteStatistic {
+                statistic: "mean",
+                ..
+            })
         ));
         assert!(matches!(
             std_dev(&[1.0, 2.0], 2),

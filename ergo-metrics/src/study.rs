@@ -42,6 +42,9 @@ pub struct StudySummary {
     pub lambda_z: Spread,
     /// Participants with `lateral_improved`.
     pub lateral_improved: usize,
+    /// Participants whose λ_x is above its baseline (`lambda_x_excess > 0`), i.e. lateral
+    /// improvement beyond the metric's own bias.
+    pub lateral_above_baseline: usize,
     /// Participants with `overhead_improved`.
     pub overhead_improved: usize,
     /// Participants with at least one optimised sample at or above the shoulder (ξ ≥ 1).
@@ -71,6 +74,7 @@ pub struct StudySummary {
 /// let study = StudyReport::compute(&[p("P1"), p("P2")], &Settings::default())?;
 /// assert_eq!(study.participants.len(), 2);
 /// assert_eq!(study.summary.lateral_improved, 2);
+/// assert_eq!(study.summary.lateral_above_baseline, 2);
 /// assert!(study.summary.lambda_z.mean > 0.8);
 /// # Ok::<(), ergo_metrics::MetricsError>(())
 /// ```
@@ -143,6 +147,10 @@ fn summarize(reports: &[ParticipantReport], ddof: u32) -> Result<StudySummary, M
         lambda_x: Spread::of(&lx, d, "lambda_x over participants")?,
         lambda_z: Spread::of(&lz, d, "lambda_z over participants")?,
         lateral_improved: reports.iter().filter(|r| r.report.lateral_improved).count(),
+        lateral_above_baseline: reports
+            .iter()
+            .filter(|r| r.report.lambda_x_excess.is_some_and(|e| e > 0.0))
+            .count(),
         overhead_improved: reports
             .iter()
             .filter(|r| r.report.overhead_improved)

@@ -297,3 +297,101 @@ fn base_height_shifts_xi_but_not_lambda_z() {
     assert!(b.xi.optimized.frac_at_or_above_1 > 0.0 && !b.overhead_improved);
     assert!(a.overhead_improved);
 }
+
+proptest! {
+    /// The λ_x baseline is λ_x of a robot that changes nothing: the static trace compared with
+    /// itself has λ_x equal to its baseline and no excess; the baseline is in [0, 1) and
+    /// invariant to translation and scale of x.
+    #[test]
+    fn lambda_x_of_the_static_trace_against_itself_is_its_baseline(
+        st in prop::collection::vec((-0.5f64..0.5, 0.8f64..1.6), 4..60),
+        dx in -3.0f64..3.0, scale in 0.1f64..10.0, ddof in 0u32..2,
+    ) {
+        let s: Vec<_> = st.iter().map(|&(x, z)| HandSample::new(0.0, [x, 0.5, z])).collect();
+        let Ok(r) = report(&s, &s, ddof) else { return Ok(()); };
+        let b = r.lambda_x_baseline.expect("the static split is the optimised split");
+        prop_assert!(close(r.lambda_x, b), "{} vs {}", r.lambda_x, b);
+        prop_assert!(r.lambda_x_excess.unwrap().abs() < 1e-12);
+        prop_assert!((0.0..1.0).contains(&b), "{b}");
+        let x: Vec<f64> = st.iter().map(|p| p.0).collect();
+        prop_assert!(close(ergo_metrics::lambda_x_baseline(&x, ddof).unwrap(), b));
+        let moved: Vec<f64> = x.iter().map(|v| v * scale + dx).collect();
+        prop_assert!(close(ergo_metrics::lambda_x_baseline(&moved, ddof).unwrap(), b));
+    }
+}
+
+/// For Gaussian data the baseline is 1 − √(1 − 2/π) ≈ 0.397 (each half of a normal split at its
+/// median is a half-normal): the "≈ +40 %" that a positive λ_x shows with no robot at all.
+#[test]
+fn lambda_x_baseline_of_gaussian_data_is_about_forty_percent() {
+    use rand::Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let x: Vec<f64> = (0..20_000)
+        .map(|_| {
+            // Box–Muller.
+            let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        })
+        .collect();
+    let b = ergo_metrics::lambda_x_baseline(&x, 0).unwrap();
+    let expected = 1.0 - (1.0 - 2.0 / std::f64::consts::PI).sqrt();
+    assert!((b - expected).abs() < 0.01, "{b} vs {expected}");
+}
+
+#[test]
+fn lambda_x_baseline_rejections_and_overflow() {
+    assert!(matches!(
+        ergo_metrics::lambda_x_baseline(&[0.0, 1.0, 2.0], 0),
+        Err(MetricsError::TooFewSamples {
+            got: 3,
+            need: 4,
+            ..
+        })
+    ));
+    assert!(matches!(
+        ergo_metrics::lambda_x_baseline(&[1.0; 8], 0),
+        Err(MetricsError::ZeroStaticVariance { .. })
+    ));
+    assert!(matches!(
+        ergo_metrics::lambda_x_baseline(&[0.0, 1.0, f64::NAN, 2.0], 0),
+        Err(MetricsError::NonFiniteValue { index: 2, .. })
+    ));
+    // One outlier: the best split leaves it alone, too small for a σ.
+    assert!(matches!(
+        ergo_metrics::lambda_x_baseline(&[0.0, 0.1, 0.2, 0.3, 100.0], 0),
+        Err(MetricsError::ClusterTooSmall { size: 1, .. })
+    ));
+    // Finite coordinates whose σ overflows make the report an error, not λ = NaN.
+    let huge: Vec<_> = (0..8)
+        .map(|i| {
+            HandSample::new(
+                0.0,
+                [
+                    if i % 2 == 0 { -1e300 } else { 1e300 },
+                    0.5,
+                    1.0 + 0.1 * i as f64,
+                ],
+            )
+        })
+        .collect();
+    let fine: Vec<_> = (0..8)
+        .map(|i| HandSample::new(0.0, [0.1 * i as f64, 0.5, 1.0 + 0.1 * i as f64]))
+        .collect();
+    assert!(matches!(
+        report(&huge, &fine, 0),
+        Err(MetricsError::NonFiniteStatistic {
+            statistic: "standard deviation",
+            ..
+        })
+    ));
+    // Optimised x in two tight groups at ±1e300: a finite λ_x (1), never NaN.
+    let r = report(&fine, &huge, 0).unwrap();
+    assert!(r.lambda_x.is_finite() && r.lambda_z.is_finite());
+    let three: Vec<_> = (0..9)
+        .map(|i| HandSample::new(0.0, [[-1e300, 0.0, 1e300][i % 3], 0.5, 1.0 + 0.1 * i as f64]))
+        .collect();
+    assert!(matches!(
+        report(&fine, &three, 0),
+        Err(MetricsError::NonFiniteStatistic { .. })
+    ));
+}
