@@ -25,7 +25,7 @@
 //! the QP is strongly convex in `β`, and the slacks follow from `β`). The leave-one-out refits of a recalibration start from the states of the full
 //! problem, which they mostly share, so most take one step.
 
-use crate::qp::Pair;
+use crate::preference::Pair;
 use faer::{Mat, Side};
 
 /// The state of one answer's dual variable (table in the module documentation); `i8` is the
@@ -444,7 +444,7 @@ impl Dual {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optimizer::Preference;
+    use crate::preference::Preference;
     use crate::qp::{pairs_of, protocol_pairs, QpParams, Refitter};
     use crate::surrogate::rbf_matrix;
     use crate::Rbf;

@@ -12,6 +12,7 @@ mod bounds;
 mod error;
 mod lhs;
 mod optimizer;
+mod preference;
 mod pso;
 mod qp;
 mod recalibration;
@@ -21,8 +22,7 @@ mod surrogate;
 pub use acquisition::NonlinearConstraint;
 pub use bounds::{Bounds, LinearConstraints};
 pub use error::GlispError;
-pub use optimizer::{
-    Answer, Comparison, Glisp, GlispState, Phase, Preference, Query, Sample, Step, FORMAT_VERSION,
-};
+pub use optimizer::{Glisp, GlispState, Phase, Query, Sample, Step, FORMAT_VERSION};
+pub use preference::{Answer, Comparison, Preference};
 pub use recalibration::{alpha_grid, Recalibration};
 pub use settings::{PsoSettings, QpSolver, Rbf, Settings};

@@ -2,7 +2,8 @@
 
 use crate::acquisition::{adaptive_delta, Acquisition, Known, Labels, NonlinearConstraint};
 use crate::lhs::maximin_design;
-use crate::qp::{fit_weights, Pair, QpParams};
+use crate::preference::{Answer, Comparison, Pair, Preference};
+use crate::qp::{fit_weights, QpParams};
 use crate::recalibration::{recalibrate, Recalibration};
 use crate::surrogate::{dist2, rbf_matrix, values_at_centres, Surrogate};
 use crate::{pso, Bounds, GlispError, QpSolver, Settings};
@@ -12,96 +13,6 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the serialised [`GlispState`]; loading any other version is an error.
 pub const FORMAT_VERSION: u64 = 1;
-
-/// How the candidate compared with the incumbent: `π(candidate, incumbent)`.
-///
-/// # Examples
-/// ```
-/// use glis::Preference;
-/// assert_eq!(Preference::from_values(1.0, 2.0, 1e-4), Preference::Better);
-/// assert_eq!(Preference::from_values(2.0, 2.0 + 1e-5, 1e-4), Preference::Same);
-/// assert_eq!(Preference::Worse.as_int(), 1);
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Preference {
-    /// The candidate was better (`π = −1`).
-    Better,
-    /// As good (`π = 0`).
-    Same,
-    /// Worse (`π = +1`).
-    Worse,
-}
-
-impl Preference {
-    /// Synthetic preference from known values (lower is better): better if
-    /// `f_candidate < f_incumbent − tol`, worse if `> f_incumbent + tol`, else as good.
-    pub fn from_values(f_candidate: f64, f_incumbent: f64, tol: f64) -> Self {
-        if f_candidate < f_incumbent - tol {
-            Preference::Better
-        } else if f_candidate > f_incumbent + tol {
-            Preference::Worse
-        } else {
-            Preference::Same
-        }
-    }
-
-    /// `π` as −1, 0, +1.
-    pub fn as_int(self) -> i8 {
-        match self {
-            Preference::Better => -1,
-            Preference::Same => 0,
-            Preference::Worse => 1,
-        }
-    }
-}
-
-/// The answer to a [`Query`]: the preference and optional C-GLISp labels of the candidate
-/// (`None` counts as `true`). An infeasible candidate never becomes the best.
-///
-/// # Examples
-/// ```
-/// use glis::{Answer, Preference};
-/// let a = Answer::new(Preference::Worse).infeasible();
-/// assert_eq!(a.feasible, Some(false));
-/// assert_eq!(a.satisfactory, None);
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Answer {
-    /// Candidate vs incumbent.
-    pub preference: Preference,
-    /// Did the candidate satisfy the unknown constraints (e.g. a kinematics check)?
-    pub feasible: Option<bool>,
-    /// Was the candidate satisfactory?
-    pub satisfactory: Option<bool>,
-}
-
-impl Answer {
-    /// An answer without labels.
-    pub fn new(preference: Preference) -> Self {
-        Answer {
-            preference,
-            feasible: None,
-            satisfactory: None,
-        }
-    }
-
-    /// The same answer, labelled infeasible.
-    pub fn infeasible(self) -> Self {
-        Answer {
-            feasible: Some(false),
-            ..self
-        }
-    }
-
-    /// The same answer, labelled unsatisfactory.
-    pub fn unsatisfactory(self) -> Self {
-        Answer {
-            satisfactory: Some(false),
-            ..self
-        }
-    }
-}
 
 /// Whether a sample comes from the initial design or from the acquisition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -141,17 +52,6 @@ pub struct Sample {
     pub satisfactory: bool,
     /// Where it came from.
     pub phase: Phase,
-}
-
-/// One answered comparison (indices into [`Glisp::samples`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Comparison {
-    /// Index of the candidate.
-    pub candidate: usize,
-    /// Index of the incumbent.
-    pub incumbent: usize,
-    /// `π(candidate, incumbent)`.
-    pub preference: Preference,
 }
 
 /// One step of the history: a query, its answer and the best after it.

@@ -9,7 +9,9 @@
 //! for pairs containing the current best.
 
 use crate::active_set::{Dual, State};
-use crate::optimizer::Preference;
+use crate::preference::Pair;
+#[cfg(test)]
+use crate::preference::Preference;
 use crate::GlispError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -22,53 +24,6 @@ const FAST_REFINEMENT_STEPS: u32 = 1;
 
 /// The smallest `λ` the objective scaling divides by (see `Problem::new`).
 const MIN_SCALED_LAMBDA: f64 = 1e-6;
-
-/// Relative tolerance of [`Pair::predicted`].
-const PREDICTION_TOL: f64 = 1e-6;
-
-/// One answered comparison in sample indices: `first` compared with `second`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Pair {
-    pub first: usize,
-    pub second: usize,
-    pub preference: Preference,
-}
-
-impl Pair {
-    /// `(better, worse)` indices, or `None` for "as good".
-    pub(crate) fn ordered(&self) -> Option<(usize, usize)> {
-        match self.preference {
-            Preference::Better => Some((self.first, self.second)),
-            Preference::Worse => Some((self.second, self.first)),
-            Preference::Same => None,
-        }
-    }
-
-    /// Whether sample `k` is one of the two compared.
-    pub(crate) fn involves(&self, k: usize) -> bool {
-        self.first == k || self.second == k
-    }
-
-    /// The slack weight `c_h`: `best_pair_weight` if the pair contains the current best, else 1.
-    pub(crate) fn slack_weight(&self, best: usize, best_pair_weight: f64) -> f64 {
-        if self.involves(best) {
-            best_pair_weight
-        } else {
-            1.0
-        }
-    }
-
-    /// Whether surrogate values `f` (indexed by sample) reproduce this answer with margin `σ`,
-    /// up to the QP's accuracy (`PREDICTION_TOL` relative to `σ`): a refit that puts the pair
-    /// exactly on its margin predicts it, whichever way rounding falls.
-    pub(crate) fn predicted(&self, f: &[f64], sigma: f64) -> bool {
-        let tol = PREDICTION_TOL * sigma;
-        match self.ordered() {
-            Some((b, w)) => f[b] - f[w] <= -sigma + tol,
-            None => (f[self.first] - f[self.second]).abs() <= sigma + tol,
-        }
-    }
-}
 
 /// Parameters of one QP.
 #[derive(Debug, Clone, Copy)]

@@ -2,7 +2,8 @@
 //! `α_l = 10^(−1 + (l−1)/5)`, `l = 1..10`, scored by leave-one-out cross-validation over the
 //! answers.
 
-use crate::qp::{Pair, QpParams, Refitter};
+use crate::preference::Pair;
+use crate::qp::{QpParams, Refitter};
 use crate::surrogate::{rbf_matrix, values_at_centres};
 use crate::{GlispError, Rbf};
 use serde::{Deserialize, Serialize};
@@ -166,7 +167,7 @@ pub(crate) fn recalibrate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optimizer::Preference;
+    use crate::preference::Preference;
     use crate::qp::protocol_pairs;
 
     #[test]
