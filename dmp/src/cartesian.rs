@@ -20,13 +20,13 @@
 //! 0.028 mrad (see the README).
 //!
 //! **Learning** uses `τ = T_demo` and the targets `f_p = τ² p̈ − α_z(β_z(g_p − p) − τ ṗ)` and
-//! `f_o = τ² ω̇ − α_z(β_z 2 log(g_o ⊗ q*) − τ ω)` (see [`crate::demo`] for the derivatives).
+//! `f_o = τ² ω̇ − α_z(β_z 2 log(g_o ⊗ q*) − τ ω)` (see [`Demonstration`] for the derivatives).
 
 use crate::coupling::{goal_from_hand, sigma_s};
 use crate::settings::SAMPLES_PER_SPAN;
 use crate::{
     quat, CanonicalSystem, Demonstration, DmpError, DmpSettings, ForcingTerm, GaussianBasis,
-    GoalReference, LearnSettings, Theta,
+    GoalReference, LearnSettings, Limits, Theta,
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -143,20 +143,8 @@ impl TryFrom<ModelFile> for CartesianDmp {
         f.learn.validate()?;
         crate::settings::positive("demo_duration_s", f.demo_duration_s)?;
         check_tau_bar(f.tau_bar)?;
-        for (field, p) in [
-            ("start_position", f.start_position),
-            ("goal_position", f.goal_position),
-        ] {
-            for value in p {
-                if !value.is_finite() {
-                    return Err(DmpError::NonFinite {
-                        field,
-                        index: 0,
-                        value,
-                    });
-                }
-            }
-        }
+        check_position("start_position", &f.start_position.into())?;
+        check_position("goal_position", &f.goal_position.into())?;
         let basis = GaussianBasis::new(f.learn.n_basis, f.settings.alpha_s, f.learn.overlap)?;
         let canonical = CanonicalSystem {
             alpha_s: f.settings.alpha_s,
@@ -180,6 +168,18 @@ impl TryFrom<ModelFile> for CartesianDmp {
 
 fn check_tau_bar(tau_bar: f64) -> Result<(), DmpError> {
     crate::settings::positive("tau_bar", tau_bar)
+}
+
+/// Rejects a position with a non-finite component (`index` is the component: 0 = x).
+fn check_position(field: &'static str, p: &Vector3<f64>) -> Result<(), DmpError> {
+    match p.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(DmpError::NonFinite {
+            field,
+            index,
+            value: p[index],
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The integrator state of one run. `Copy`, fixed size: stepping allocates nothing.
@@ -382,6 +382,56 @@ impl CartesianDmp {
         (self.start_orientation, self.goal_orientation)
     }
 
+    /// Moves the start pose of the next runs (movement_primitives' `configure(start_y=…)`):
+    /// a run begins at rest at `position`, `orientation`. The forcing term is unchanged (no
+    /// amplitude scaling), so the path keeps its shape and converges to the goal. Rejects a
+    /// non-finite position or a quaternion not of norm `1 ± 1e-6`; on error the model is
+    /// unchanged.
+    ///
+    /// # Examples
+    /// ```
+    /// use dmps::nalgebra::{UnitQuaternion, Vector3};
+    /// use dmps::{CartesianDmp, Demonstration};
+    /// let demo = Demonstration::from_csv_path("tests/data/c_shape_demo_100hz.csv")?;
+    /// let mut model = CartesianDmp::learn(&demo, &Default::default(), Default::default())?;
+    /// let (start, goal) = model.start_goal_position();
+    /// model.set_start(start + Vector3::new(0.0, 0.05, 0.0), UnitQuaternion::identity())?;
+    /// model.set_goal(goal + Vector3::new(0.0, 0.0, 0.1), UnitQuaternion::identity())?;
+    /// let still = UnitQuaternion::identity();
+    /// let run = model.rollout(&still, 0.01, model.steps_to_end(0.01)? * 2, |_| still)?;
+    /// let end = run.samples.last().unwrap();
+    /// assert!((end.position - (goal + Vector3::new(0.0, 0.0, 0.1))).norm() < 1e-3);
+    /// assert!(end.orientation.angle() < 1e-3);
+    /// let nan = Vector3::new(f64::NAN, 0.0, 0.0);
+    /// assert!(model.set_goal(nan, UnitQuaternion::identity()).is_err());
+    /// # Ok::<(), dmps::DmpError>(())
+    /// ```
+    pub fn set_start(
+        &mut self,
+        position: Vector3<f64>,
+        orientation: UnitQuaternion<f64>,
+    ) -> Result<(), DmpError> {
+        check_position("start_position", &position)?;
+        self.start_orientation = quat::check_unit(orientation.as_ref(), "start_orientation", 0)?;
+        self.start_position = position;
+        Ok(())
+    }
+
+    /// Moves the goal pose of the next runs (movement_primitives' `configure(goal_y=…)`):
+    /// the position attractor `g_p` and, with [`GoalReference::DemoGoal`], the orientation
+    /// the hand's rotation is applied to. Same checks as [`CartesianDmp::set_start`]; on
+    /// error the model is unchanged.
+    pub fn set_goal(
+        &mut self,
+        position: Vector3<f64>,
+        orientation: UnitQuaternion<f64>,
+    ) -> Result<(), DmpError> {
+        check_position("goal_position", &position)?;
+        self.goal_orientation = quat::check_unit(orientation.as_ref(), "goal_orientation", 0)?;
+        self.goal_position = position;
+        Ok(())
+    }
+
     /// The current θ = [τ̄, k_s, k_m].
     pub fn theta(&self) -> Theta {
         Theta {
@@ -439,7 +489,7 @@ impl CartesianDmp {
     pub fn set_run_options(
         &mut self,
         goal_reference: GoalReference,
-        limits: crate::Limits,
+        limits: Limits,
     ) -> Result<(), DmpError> {
         limits.validate()?;
         self.settings.goal_reference = goal_reference;

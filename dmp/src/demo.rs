@@ -9,11 +9,14 @@
 use crate::{quat, DmpError};
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// Fewest samples any demonstration may have.
-pub const MIN_SAMPLES: usize = 3;
-
 /// One taught Cartesian movement: strictly increasing finite times (s), finite positions (m)
 /// and unit quaternions, all of the same length.
+///
+/// Read it from a file with [`Demonstration::from_csv_path`], or build it from arrays with
+/// [`Demonstration::from_xyzw`]. Learning differentiates it by central differences on the
+/// (possibly non-uniform) time stamps, one-sided at the ends, with the final velocity and
+/// acceleration set to 0; the angular velocity `ω_k = 2 log(q_{k+1} ⊗ q*_{k−1}) /
+/// (t_{k+1} − t_{k−1})` is in the base frame and does not depend on the quaternions' signs.
 ///
 /// # Examples
 /// ```
@@ -36,6 +39,9 @@ pub struct Demonstration {
 }
 
 impl Demonstration {
+    /// Fewest samples any demonstration may have.
+    pub const MIN_SAMPLES: usize = 3;
+
     /// Validates and builds a demonstration from `[x, y, z]` and `[qx, qy, qz, qw]` rows.
     ///
     /// Quaternions within `1 ± 1e-6` of unit norm are normalised; others are rejected.
@@ -88,7 +94,7 @@ impl Demonstration {
         self.times.len()
     }
 
-    /// Always false: a demonstration has at least [`MIN_SAMPLES`] samples.
+    /// Always false: a demonstration has at least [`Demonstration::MIN_SAMPLES`] samples.
     pub fn is_empty(&self) -> bool {
         self.times.is_empty()
     }
@@ -160,10 +166,10 @@ fn zero_last(mut v: Vec<Vector3<f64>>) -> Vec<Vector3<f64>> {
 }
 
 pub(crate) fn check_times(times: &[f64]) -> Result<(), DmpError> {
-    if times.len() < MIN_SAMPLES {
+    if times.len() < Demonstration::MIN_SAMPLES {
         return Err(DmpError::TooFewSamples {
             samples: times.len(),
-            required: MIN_SAMPLES,
+            required: Demonstration::MIN_SAMPLES,
             n_basis: 0,
             per_span: 0,
         });

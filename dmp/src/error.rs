@@ -133,4 +133,86 @@ pub enum DmpError {
         /// Version this crate reads and writes.
         supported: u32,
     },
+    /// A file could not be read.
+    #[error("cannot read {file}: {message}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The operating system's error kind.
+        kind: std::io::ErrorKind,
+        /// The operating system's message.
+        message: String,
+    },
+    /// The header of a demonstration CSV lacks a required column.
+    #[error(
+        "{file}: line 1: no column `{column}` in the header \
+         (need t,x,y,z,qx,qy,qz,qw in any order; extra columns are ignored)"
+    )]
+    CsvMissingColumn {
+        /// The file.
+        file: String,
+        /// The missing column.
+        column: &'static str,
+    },
+    /// A required column appears twice in the header of a demonstration CSV.
+    #[error("{file}: line 1: column `{column}` appears twice (columns {first} and {second})")]
+    CsvDuplicateColumn {
+        /// The file.
+        file: String,
+        /// The repeated column.
+        column: &'static str,
+        /// Its first position (1-based).
+        first: usize,
+        /// Its second position (1-based).
+        second: usize,
+    },
+    /// A row of a demonstration CSV has fewer fields than the required columns need.
+    #[error("{file}: line {line}: {found} fields, but the header's columns need {needed}")]
+    CsvShortRow {
+        /// The file.
+        file: String,
+        /// Line number (1-based; the header is line 1).
+        line: usize,
+        /// Fields found.
+        found: usize,
+        /// Fields needed.
+        needed: usize,
+    },
+    /// A field of a demonstration CSV is not a finite number.
+    #[error("{file}: line {line}, column {column_number} (`{column}`): `{value}` is not a finite number")]
+    CsvNotANumber {
+        /// The file.
+        file: String,
+        /// Line number (1-based; the header is line 1).
+        line: usize,
+        /// The column's name.
+        column: &'static str,
+        /// The column's position (1-based).
+        column_number: usize,
+        /// The field as written.
+        value: String,
+    },
+    /// A row of a demonstration CSV is rejected by the demonstration's checks (time that
+    /// does not increase, a quaternion that is not of unit norm).
+    #[error("{file}: line {line}, column `{column}`: {reason}")]
+    CsvInvalidSample {
+        /// The file.
+        file: String,
+        /// Line number (1-based; the header is line 1).
+        line: usize,
+        /// The column(s) at fault.
+        column: &'static str,
+        /// The demonstration's rejection.
+        reason: Box<DmpError>,
+    },
+    /// A demonstration CSV has too few data rows.
+    #[error("{file}: {rows} data rows, a demonstration needs at least {required}")]
+    CsvTooFewRows {
+        /// The file.
+        file: String,
+        /// Data rows found.
+        rows: usize,
+        /// Rows required.
+        required: usize,
+    },
 }

@@ -6,15 +6,22 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
-pub mod canonical;
-pub mod cartesian;
+// Every type is exported by one path, the crate root; the two modules of free functions,
+// `quat` and `coupling`, are that path for their functions.
+mod canonical;
+mod cartesian;
 pub mod coupling;
-pub mod demo;
-pub mod error;
-pub mod forcing;
-pub mod position;
+mod demo;
+mod demo_csv;
+mod error;
+mod forcing;
+mod position;
 pub mod quat;
-pub mod settings;
+mod settings;
+
+/// The nalgebra this crate's API speaks (`Vector3`, `UnitQuaternion`): name its types through
+/// `dmps::nalgebra` and a crate of yours may depend on another nalgebra version.
+pub use nalgebra;
 
 pub use canonical::CanonicalSystem;
 pub use cartesian::{

@@ -117,6 +117,30 @@ pub fn from_xyzw(
     )
 }
 
+/// Checks a quaternion given as `[qw, qx, qy, qz]` (scalar first, the order of
+/// movement_primitives and pytransform3d) and normalises it; the same checks as
+/// [`from_xyzw`].
+///
+/// # Examples
+/// ```
+/// use dmps::quat::{from_wxyz, from_xyzw};
+/// let a = from_wxyz([0.8, 0.0, 0.0, 0.6], "q", 0).unwrap();
+/// assert_eq!(a, from_xyzw([0.0, 0.0, 0.6, 0.8], "q", 0).unwrap());
+/// assert_eq!((a.w, a.k), (0.8, 0.6));
+/// assert!(from_wxyz([1.0, 0.0, 0.0, 0.1], "q", 3).is_err());
+/// ```
+pub fn from_wxyz(
+    wxyz: [f64; 4],
+    field: &'static str,
+    index: usize,
+) -> Result<UnitQuaternion<f64>, DmpError> {
+    check_unit(
+        &Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]),
+        field,
+        index,
+    )
+}
+
 /// Checks that `q` is finite and of norm `1 ± UNIT_TOLERANCE`, and returns it normalised.
 ///
 /// # Examples
@@ -272,6 +296,18 @@ mod tests {
                 index: 2,
                 ..
             })
+        ));
+        assert!(matches!(
+            from_wxyz([1.0 + 2e-6, 0.0, 0.0, 0.0], "hand", 4),
+            Err(DmpError::NonUnitQuaternion {
+                field: "hand",
+                index: 4,
+                ..
+            })
+        ));
+        assert!(matches!(
+            from_wxyz([1.0, 0.0, f64::INFINITY, 0.0], "hand", 1),
+            Err(DmpError::NonFinite { index: 1, .. })
         ));
         let q = from_xyzw([0.0, 0.0, 0.6, 0.8 + 5e-7], "q", 0).unwrap();
         assert!((q.into_inner().norm() - 1.0).abs() < 1e-15);
