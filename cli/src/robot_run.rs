@@ -190,8 +190,10 @@ pub fn check(model_path: &Path, theta: &str, hand: Option<&Path>) -> anyhow::Res
         .iter()
         .map(|s| Isometry3::from_parts(s.position.into(), s.orientation))
         .collect();
-    match ur_rtde::kinematics::check_trajectory(&poses, dt, &start_q, &limits) {
-        Ok(traj) => {
+    let check = ur_rtde::kinematics::check_trajectory(&poses, dt, &start_q, &limits)?;
+    match check.status {
+        ur_rtde::kinematics::Feasibility::Feasible => {
+            let traj = check.trajectory;
             println!(
                 "feasible: {} samples over {:.1} s; peak joint speed {} rad/s; peak acceleration {} rad/s²",
                 poses.len(),
@@ -201,8 +203,7 @@ pub fn check(model_path: &Path, theta: &str, hand: Option<&Path>) -> anyhow::Res
             );
             Ok(())
         }
-        Err(ur_rtde::Error::Infeasible(v)) => bail!("infeasible: {v}"),
-        Err(e) => Err(e.into()),
+        ur_rtde::kinematics::Feasibility::Infeasible(v) => bail!("infeasible: {v}"),
     }
 }
 

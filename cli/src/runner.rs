@@ -164,7 +164,19 @@ pub fn move_to(
     opts: &RunOptions,
 ) -> anyhow::Result<()> {
     opts.limits.check_position("start pose", target)?;
-    let from = current_joints(ctrl)?;
+    // Start from rest: a servo stream that begins while the arm still moves (after a
+    // stopped run) implies an instant stop, which ur-rtde refuses.
+    let mut from = current_joints(ctrl)?;
+    for _ in 0..(5.0 * opts.rate_hz) as usize {
+        if ctrl
+            .last_state()
+            .and_then(|s| s.actual_qd)
+            .is_some_and(|qd| qd.iter().all(|v| v.abs() < 1e-3))
+        {
+            break;
+        }
+        from = current_joints(ctrl)?;
+    }
     let dist = from
         .iter()
         .zip(target)
@@ -251,11 +263,8 @@ pub fn preflight(
         .iter()
         .map(|s| dmp_pose(&s.position, &s.orientation))
         .collect();
-    match kinematics::check_trajectory(&poses, dt, seed, &opts.limits) {
-        Ok(_) => Ok(None),
-        Err(ur_rtde::Error::Infeasible(v)) => Ok(Some(v.to_string())),
-        Err(e) => Err(e.into()),
-    }
+    let check = kinematics::check_trajectory(&poses, dt, seed, &opts.limits)?;
+    Ok(check.status.violation().map(|v| v.to_string()))
 }
 
 /// Runs `model` with `theta` on the robot behind `ctrl`, which must already be at the start
@@ -375,9 +384,14 @@ pub fn execute(
             break;
         }
         // 4. Stream the target; the robot's next state comes back.
-        let s = ctrl
-            .step_servo_j(&q, &opts.servo)
-            .with_context(|| format!("cycle {k}, t = {t:.3} s: servo_j"))?;
+        // ur-rtde refuses a target beyond the speed/acceleration limits before sending it.
+        let s = match ctrl.step_servo_j(&q, &opts.servo) {
+            Err(ur_rtde::Error::Infeasible(v)) => {
+                record.infeasible = Some(format!("t = {t:.3} s: {v}"));
+                break;
+            }
+            r => r.with_context(|| format!("cycle {k}, t = {t:.3} s: servo_j"))?,
+        };
         if let Some(v) = s.actual_tcp_pose {
             actual = kinematics::vector_to_pose(&v);
         }

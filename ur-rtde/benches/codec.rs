@@ -170,7 +170,7 @@ fn round_trip(c: &mut Criterion) {
         |b| {
             b.iter(|| {
                 k += 1;
-                q[0] = 0.1 * ((k as f64) * 0.002).sin();
+                q[0] = 0.1 * (1.0 - ((k as f64) * 0.002).cos());
                 black_box(
                     robot
                         .step_servo_j(&q, &ServoParams::default())

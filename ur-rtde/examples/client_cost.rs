@@ -68,7 +68,7 @@ fn servo_calls(host: &str, seconds: f64) -> Result<(), Box<dyn std::error::Error
     let mut k = 0u64;
     while t0.elapsed().as_secs_f64() < seconds {
         k += 1;
-        q[0] = q0 + 0.01 * ((k % 200) as f64 / 200.0);
+        q[0] = q0 + 0.01 * (1.0 - (k as f64 * std::f64::consts::TAU / 400.0).cos());
         let t = Instant::now();
         robot.servo_j(&q, &p)?;
         lat.push(t.elapsed().as_nanos() as u64);
@@ -107,7 +107,7 @@ fn lockstep_round_trips(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     let (q0, p) = (q[0], ServoParams::default());
     let mut lat = Vec::with_capacity(n);
     for k in 0..n + 1000 {
-        q[0] = q0 + 0.1 * ((k as f64) * 0.002).sin();
+        q[0] = q0 + 0.1 * (1.0 - ((k as f64) * 0.002).cos());
         let t = Instant::now();
         robot.step_servo_j(&q, &p)?;
         if k >= 1000 {

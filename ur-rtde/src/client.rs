@@ -327,8 +327,42 @@ impl RtdeClient {
         }
     }
 
-    /// The newest data package: whatever is buffered is skipped; returns the skipped count too.
+    /// Reads whatever the socket holds now, without waiting.
+    fn pump_available(&mut self) -> Result<()> {
+        let ctx = |s: &Self| format!("read from {}:{}", s.host, s.port);
+        self.stream
+            .set_nonblocking(true)
+            .map_err(|e| Error::io(ctx(self), e, self.config.timeout))?;
+        let result = loop {
+            match self.stream.read(&mut self.buf) {
+                Ok(0) => {
+                    break Err(Error::Closed {
+                        context: "reading the newest data package".into(),
+                    })
+                }
+                Ok(n) => {
+                    let r = self
+                        .session
+                        .handle_bytes(self.buf.get(..n).unwrap_or_default());
+                    self.drain_events();
+                    if let Err(e) = r {
+                        break Err(Error::from(e));
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => break Ok(()),
+                Err(e) => break Err(Error::io(ctx(self), e, self.config.timeout)),
+            }
+        };
+        self.stream
+            .set_nonblocking(false)
+            .map_err(|e| Error::io(ctx(self), e, self.config.timeout))?;
+        result
+    }
+
+    /// The newest data package: whatever has arrived (in the socket or buffered) is skipped;
+    /// waits for one only when nothing has arrived. Returns the skipped count too.
     pub fn receive_latest(&mut self) -> Result<(State, usize)> {
+        self.pump_available()?;
         let first = self.receive()?;
         let skipped = self.data.len();
         match self.data.pop_back() {
@@ -401,5 +435,89 @@ fn rejection(ev: Event) -> Error {
         }
         Event::SetupRejected { in_use, .. } => Error::InUse { fields: in_use },
         _ => Error::Refused { request: "setup" },
+    }
+}
+
+/// The fields an [`RtdeReceiver`] streams: every field of [`RobotState`].
+pub const RECEIVER_OUTPUTS: &[&str] = &[
+    "timestamp",
+    "actual_q",
+    "actual_qd",
+    "target_q",
+    "actual_TCP_pose",
+    "robot_mode",
+    "safety_mode",
+    "runtime_state",
+    "robot_status_bits",
+    "safety_status_bits",
+];
+
+/// The robot's state in two lines (ur_rtde's `RTDEReceiveInterface(ip).getActualQ()`): connects
+/// to the controller's RTDE port, streams [`RECEIVER_OUTPUTS`] at 500 Hz and hands out the newest
+/// state.
+///
+/// ```no_run
+/// let mut robot = ur_rtde::RtdeReceiver::connect("192.168.1.10")?;
+/// println!("{:?}", robot.actual_q()?);
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+///
+/// # Examples
+/// ```
+/// # #[cfg(feature = "sim")] {
+/// use ur_rtde::sim::{SimConfig, Simulator};
+/// let sim = Simulator::start(SimConfig::ephemeral())?;
+/// let mut robot = ur_rtde::RtdeReceiver::connect_port("127.0.0.1", sim.rtde_addr().port())?;
+/// assert_eq!(robot.actual_q()?, SimConfig::default().initial_q);
+/// assert_eq!(robot.state()?.robot_mode, Some(7));
+/// # }
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct RtdeReceiver {
+    client: RtdeClient,
+}
+
+impl RtdeReceiver {
+    /// Connects to `host`'s RTDE port 30004 with the default [`ClientConfig`].
+    pub fn connect(host: &str) -> Result<RtdeReceiver> {
+        RtdeReceiver::connect_port(host, 30004)
+    }
+
+    /// Connects to `host:port`.
+    pub fn connect_port(host: &str, port: u16) -> Result<RtdeReceiver> {
+        RtdeReceiver::connect_with(host, port, ClientConfig::default())
+    }
+
+    /// Connects to `host:port` with `config`.
+    pub fn connect_with(host: &str, port: u16, config: ClientConfig) -> Result<RtdeReceiver> {
+        let mut client = RtdeClient::connect(host, port, config)?;
+        client.setup_outputs(RECEIVER_OUTPUTS, 500.0)?;
+        client.start()?;
+        Ok(RtdeReceiver { client })
+    }
+
+    /// The newest state (waits for one only when none has arrived since the last call).
+    pub fn state(&mut self) -> Result<RobotState> {
+        Ok(self.client.receive_latest()?.0.robot_state())
+    }
+
+    /// The newest joint positions (rad).
+    pub fn actual_q(&mut self) -> Result<[f64; 6]> {
+        self.state()?.actual_q.ok_or(Error::MissingField {
+            name: "actual_q".into(),
+        })
+    }
+
+    /// The newest flange pose in base (x, y, z m; rotation vector rad).
+    pub fn actual_tcp_pose(&mut self) -> Result<[f64; 6]> {
+        self.state()?.actual_tcp_pose.ok_or(Error::MissingField {
+            name: "actual_TCP_pose".into(),
+        })
+    }
+
+    /// The RTDE client underneath (text messages, reconnect).
+    pub fn client_mut(&mut self) -> &mut RtdeClient {
+        &mut self.client
     }
 }

@@ -284,8 +284,9 @@ pub enum Error {
         /// What was wrong.
         reason: String,
     },
-    /// A trajectory breaks a joint limit (the first violation).
-    #[error("trajectory infeasible: {0}")]
+    /// A command was refused before sending: its target breaks a joint limit (the status of a
+    /// check is [`crate::kinematics::Feasibility`]; this error is a command that was not sent).
+    #[error("target refused before sending: {0}")]
     Infeasible(crate::kinematics::Violation),
     /// A simulator configuration error.
     #[error("simulator configuration: {reason}")]

@@ -412,7 +412,7 @@ pub fn ik_nearest(pose: &Isometry3<f64>, seed: &Joints, limits: &JointLimits) ->
     })
 }
 
-/// Which limit a trajectory broke.
+/// Which limit a trajectory or a target broke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ViolationKind {
     /// No IK solution for the pose.
@@ -425,7 +425,19 @@ pub enum ViolationKind {
     Acceleration,
 }
 
-/// The first limit a trajectory breaks.
+impl ViolationKind {
+    /// The quantity's name and unit, for messages.
+    pub fn quantity(self) -> (&'static str, &'static str) {
+        match self {
+            ViolationKind::Unreachable => ("pose", ""),
+            ViolationKind::Position => ("position", "rad"),
+            ViolationKind::Velocity => ("speed", "rad/s"),
+            ViolationKind::Acceleration => ("acceleration", "rad/s²"),
+        }
+    }
+}
+
+/// The first limit a trajectory (or a stream of targets) breaks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Violation {
     /// Time from the start of the trajectory (s).
@@ -438,26 +450,291 @@ pub struct Violation {
     pub kind: ViolationKind,
     /// The value reached (rad, rad/s or rad/s²; NaN for `Unreachable`).
     pub value: f64,
-    /// The limit.
+    /// The limit (the bound that was crossed; NaN for `Unreachable`).
     pub limit: f64,
 }
 
 impl std::fmt::Display for Violation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.kind == ViolationKind::Unreachable {
+            return write!(
+                f,
+                "pose unreachable at t = {:.3} s (sample {})",
+                self.time_s, self.index
+            );
+        }
+        let (what, unit) = self.kind.quantity();
         write!(
             f,
-            "{:?} at t = {:.3} s (sample {}): joint {} = {:.4}, limit {:.4}",
-            self.kind, self.time_s, self.index, self.joint, self.value, self.limit
+            "joint {} {what} {:.4} {unit} beyond the limit {:.4} {unit} at t = {:.3} s (sample {})",
+            self.joint, self.value, self.limit, self.time_s, self.index
         )
     }
 }
 
-/// The joint trajectory of a feasible Cartesian trajectory.
+/// Whether a trajectory or a target is within the joint limits: a status, not an error
+/// (bad input — NaN, `dt_s ≤ 0` — is an [`Error`]).
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::{Feasibility, JointLimits, TargetMonitor, ViolationKind};
+/// let mut m = TargetMonitor::at_rest(JointLimits::ur5e(), [0.0; 6]);
+/// // 1e-4 rad in one 2 ms cycle from rest: 0.05 rad/s, 25 rad/s².
+/// assert_eq!(m.push(&[1e-4, 0.0, 0.0, 0.0, 0.0, 0.0], 0.002)?, Feasibility::Feasible);
+/// // A 0.1 rad jump: 50 rad/s, beyond π rad/s.
+/// let v = m.check(&[0.1, 0.0, 0.0, 0.0, 0.0, 0.0], 0.002)?.violation().expect("infeasible");
+/// assert_eq!((v.kind, v.joint, v.index), (ViolationKind::Velocity, 0, 1));
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[must_use]
+pub enum Feasibility {
+    /// Every limit holds.
+    Feasible,
+    /// The first limit broken.
+    Infeasible(Violation),
+}
+
+impl Feasibility {
+    /// `true` when feasible.
+    pub fn is_feasible(&self) -> bool {
+        matches!(self, Feasibility::Feasible)
+    }
+
+    /// The violation, when infeasible.
+    pub fn violation(&self) -> Option<Violation> {
+        match self {
+            Feasibility::Feasible => None,
+            Feasibility::Infeasible(v) => Some(*v),
+        }
+    }
+}
+
+/// Checks a stream of joint targets one at a time against the position, speed and
+/// acceleration limits, by finite differences over each target's `dt_s` (the speed is
+/// `(q_k − q_{k−1}) / dt_s`, the acceleration the change of that speed over `dt_s`). This is
+/// the check a control loop applies to every target before it is sent, and the one
+/// [`check_trajectory`] applies along a path.
+///
+/// [`TargetMonitor::new`] knows nothing before the first target (its speed and acceleration
+/// are not checked); [`TargetMonitor::at_rest`] / [`TargetMonitor::from_state`] start from a
+/// known joint state, so the first target's speed and acceleration are checked too.
+///
+/// # Examples
+/// ```
+/// use ur_rtde::kinematics::{JointLimits, TargetMonitor, ViolationKind};
+/// let mut m = TargetMonitor::new(JointLimits::ur5e());
+/// let mut q = [0.0; 6];
+/// for k in 0..3 {
+///     q[1] = 0.5 * 50.0 * (k as f64 * 0.002).powi(2); // 50 rad/s² from rest
+///     if let Some(v) = m.push(&q, 0.002)?.violation() {
+///         assert_eq!((v.kind, v.joint, v.index), (ViolationKind::Acceleration, 1, 2));
+///         assert!((v.time_s - 0.004).abs() < 1e-12);
+///     }
+/// }
+/// assert_eq!(m.len(), 2); // the violating target was not accepted
+/// # Ok::<(), ur_rtde::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetMonitor {
+    limits: JointLimits,
+    last: Option<Joints>,
+    last_v: Option<Joints>,
+    time_s: Option<f64>,
+    index: usize,
+    peak_v: Joints,
+    peak_a: Joints,
+    /// The next target's speed is checked from `last`, but the acceleration after it from
+    /// `last_v` (see [`TargetMonitor::following`]).
+    resync: bool,
+}
+
+impl TargetMonitor {
+    /// A monitor with no history: the first target is checked for its position only.
+    pub fn new(limits: JointLimits) -> TargetMonitor {
+        TargetMonitor {
+            limits,
+            last: None,
+            last_v: None,
+            time_s: None,
+            index: 0,
+            peak_v: [0.0; 6],
+            peak_a: [0.0; 6],
+            resync: false,
+        }
+    }
+
+    /// A monitor whose first target starts from the joints `q` at rest.
+    pub fn at_rest(limits: JointLimits, q: Joints) -> TargetMonitor {
+        TargetMonitor::from_state(limits, q, [0.0; 6])
+    }
+
+    /// A monitor whose first target starts from the joints `q` moving at `qd` (time 0; the
+    /// first target is at `dt_s`).
+    pub fn from_state(limits: JointLimits, q: Joints, qd: Joints) -> TargetMonitor {
+        TargetMonitor {
+            last: Some(q),
+            last_v: Some(qd),
+            time_s: Some(0.0),
+            ..TargetMonitor::new(limits)
+        }
+    }
+
+    /// A servo stream that starts while the arm is at `q` moving at `qd` (after another
+    /// command): the first target's position and its speed from `q` are checked, not its
+    /// acceleration (a controller closes a small offset between the arm and the first target
+    /// within its limits); the second target's acceleration is checked against `qd`, and
+    /// every later target in full.
+    pub fn following(limits: JointLimits, q: Joints, qd: Joints) -> TargetMonitor {
+        TargetMonitor {
+            resync: true,
+            ..TargetMonitor::from_state(limits, q, qd)
+        }
+    }
+
+    /// The limits checked.
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
+    }
+
+    /// Targets accepted so far.
+    pub fn len(&self) -> usize {
+        self.index
+    }
+
+    /// `true` before the first accepted target.
+    pub fn is_empty(&self) -> bool {
+        self.index == 0
+    }
+
+    /// The last accepted target (or the start state's joints).
+    pub fn last(&self) -> Option<Joints> {
+        self.last
+    }
+
+    /// Peak |speed| per joint over the accepted targets (rad/s).
+    pub fn peak_velocity(&self) -> Joints {
+        self.peak_v
+    }
+
+    /// Peak |acceleration| per joint over the accepted targets (rad/s²).
+    pub fn peak_acceleration(&self) -> Joints {
+        self.peak_a
+    }
+
+    /// The speed and acceleration `q` implies, and its status; nothing is recorded.
+    fn evaluate(
+        &self,
+        q: &Joints,
+        dt_s: f64,
+    ) -> Result<(Feasibility, Option<Joints>, Option<Joints>)> {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(Error::InvalidTrajectory {
+                reason: format!("dt_s = {dt_s} must be finite and positive"),
+            });
+        }
+        if let Some(j) = q.iter().position(|x| !x.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "target",
+                joint: j,
+                value: q[j],
+            });
+        }
+        let time_s = self.time_s.map_or(0.0, |t| t + dt_s);
+        let fail = |joint, kind, value, limit| {
+            Feasibility::Infeasible(Violation {
+                time_s,
+                index: self.index,
+                joint,
+                kind,
+                value,
+                limit,
+            })
+        };
+        let l = &self.limits;
+        for j in 0..6 {
+            if q[j] < l.pos_min[j] {
+                return Ok((
+                    fail(j, ViolationKind::Position, q[j], l.pos_min[j]),
+                    None,
+                    None,
+                ));
+            }
+            if q[j] > l.pos_max[j] {
+                return Ok((
+                    fail(j, ViolationKind::Position, q[j], l.pos_max[j]),
+                    None,
+                    None,
+                ));
+            }
+        }
+        let Some(last) = self.last else {
+            return Ok((Feasibility::Feasible, None, None));
+        };
+        let v: Joints = std::array::from_fn(|j| (q[j] - last[j]) / dt_s);
+        for j in 0..6 {
+            if v[j].abs() > l.vel_max[j] {
+                return Ok((
+                    fail(j, ViolationKind::Velocity, v[j], l.vel_max[j]),
+                    None,
+                    None,
+                ));
+            }
+        }
+        let Some(last_v) = self.last_v else {
+            return Ok((Feasibility::Feasible, Some(v), None));
+        };
+        if self.resync {
+            return Ok((Feasibility::Feasible, Some(last_v), None));
+        }
+        let a: Joints = std::array::from_fn(|j| (v[j] - last_v[j]) / dt_s);
+        for j in 0..6 {
+            if a[j].abs() > l.acc_max[j] {
+                return Ok((
+                    fail(j, ViolationKind::Acceleration, a[j], l.acc_max[j]),
+                    None,
+                    None,
+                ));
+            }
+        }
+        Ok((Feasibility::Feasible, Some(v), Some(a)))
+    }
+
+    /// Whether `q`, reached `dt_s` after the last target, is within the limits; nothing is
+    /// recorded. Non-finite `q` or `dt_s` is an error.
+    pub fn check(&self, q: &Joints, dt_s: f64) -> Result<Feasibility> {
+        self.evaluate(q, dt_s).map(|(f, _, _)| f)
+    }
+
+    /// [`check`](Self::check), and when feasible `q` becomes the last target (an infeasible
+    /// target is not recorded: the next is checked against the last feasible one).
+    pub fn push(&mut self, q: &Joints, dt_s: f64) -> Result<Feasibility> {
+        let (status, v, a) = self.evaluate(q, dt_s)?;
+        if status.is_feasible() {
+            for j in 0..6 {
+                if let Some(v) = v {
+                    self.peak_v[j] = self.peak_v[j].max(v[j].abs());
+                }
+                if let Some(a) = a {
+                    self.peak_a[j] = self.peak_a[j].max(a[j].abs());
+                }
+            }
+            self.time_s = Some(self.time_s.map_or(0.0, |t| t + dt_s));
+            self.last = Some(*q);
+            self.last_v = v;
+            self.resync = false;
+            self.index += 1;
+        }
+        Ok(status)
+    }
+}
+
+/// The joint trajectory of a checked Cartesian trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointTrajectory {
     /// Sample period (s).
     pub dt_s: f64,
-    /// Joint positions per sample.
+    /// Joint positions per sample (up to, not including, the first violation).
     pub q: Vec<Joints>,
     /// Peak |qd| per joint (rad/s).
     pub peak_velocity: Joints,
@@ -465,28 +742,35 @@ pub struct JointTrajectory {
     pub peak_acceleration: Joints,
 }
 
+/// What [`check_trajectory`] found: the status and the joint trajectory (the whole path when
+/// feasible, the samples before the violation otherwise).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryCheck {
+    /// Feasible, or the first violation.
+    pub status: Feasibility,
+    /// The joint trajectory checked.
+    pub trajectory: JointTrajectory,
+}
+
 /// Checks a flange trajectory sampled every `dt_s` (the control rate): IK along the path from
 /// `seed` (nearest solution each step, so a branch jump shows as a speed violation), joint
-/// positions, finite-difference speeds and accelerations within `limits`. Returns the joint
-/// trajectory, or [`Error::Infeasible`] with the first [`Violation`]; bad input (empty,
-/// non-finite, `dt_s ≤ 0`) is [`Error::InvalidTrajectory`].
+/// positions, finite-difference speeds and accelerations within `limits` (a
+/// [`TargetMonitor`] with no history: the first sample's speed is not checked against the
+/// seed). Infeasibility is a status ([`TrajectoryCheck::status`]), not an error; bad input
+/// (empty, non-finite, `dt_s ≤ 0`) is [`Error::InvalidTrajectory`].
 ///
 /// # Examples
 /// ```
-/// use ur_rtde::kinematics::{check_trajectory, fk, JointLimits, ViolationKind};
-/// use ur_rtde::Error;
+/// use ur_rtde::kinematics::{check_trajectory, fk, Feasibility, JointLimits, ViolationKind};
 /// let q0 = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0];
 /// let slow: Vec<_> = (0..100).map(|k| fk(&[k as f64 * 1e-3, -1.5, 1.5, -1.5, -1.5, 0.0])).collect();
-/// let traj = check_trajectory(&slow, 0.002, &q0, &JointLimits::ur5e())?;
-/// assert!((traj.peak_velocity[0] - 0.5).abs() < 1e-6);
+/// let c = check_trajectory(&slow, 0.002, &q0, &JointLimits::ur5e())?;
+/// assert_eq!(c.status, Feasibility::Feasible);
+/// assert!((c.trajectory.peak_velocity[0] - 0.5).abs() < 1e-6);
 /// let fast: Vec<_> = (0..100).map(|k| fk(&[k as f64 * 1e-2, -1.5, 1.5, -1.5, -1.5, 0.0])).collect();
-/// match check_trajectory(&fast, 0.002, &q0, &JointLimits::ur5e()) {
-///     Err(Error::Infeasible(v)) => {
-///         assert_eq!((v.kind, v.joint, v.index), (ViolationKind::Velocity, 0, 1));
-///         assert!((v.value - 5.0).abs() < 1e-6 && v.limit == std::f64::consts::PI);
-///     }
-///     other => panic!("{other:?}"),
-/// }
+/// let v = check_trajectory(&fast, 0.002, &q0, &JointLimits::ur5e())?.status.violation().expect("too fast");
+/// assert_eq!((v.kind, v.joint, v.index), (ViolationKind::Velocity, 0, 1));
+/// assert!((v.value - 5.0).abs() < 1e-6 && v.limit == std::f64::consts::PI);
 /// # Ok::<(), ur_rtde::Error>(())
 /// ```
 pub fn check_trajectory(
@@ -494,7 +778,7 @@ pub fn check_trajectory(
     dt_s: f64,
     seed: &Joints,
     limits: &JointLimits,
-) -> Result<JointTrajectory> {
+) -> Result<TrajectoryCheck> {
     if poses.is_empty() {
         return Err(Error::InvalidTrajectory {
             reason: "no poses".into(),
@@ -505,72 +789,53 @@ pub fn check_trajectory(
             reason: format!("dt_s = {dt_s} must be finite and positive"),
         });
     }
+    if seed.iter().any(|x| !x.is_finite()) {
+        return Err(Error::InvalidTrajectory {
+            reason: "IK seed is not finite".into(),
+        });
+    }
+    if let Some(k) = poses
+        .iter()
+        .position(|p| iso_matrix(p).iter().any(|x| !x.is_finite()))
+    {
+        return Err(Error::InvalidTrajectory {
+            reason: format!("pose {k} is not finite"),
+        });
+    }
+    let mut monitor = TargetMonitor::new(*limits);
     let mut q: Vec<Joints> = Vec::with_capacity(poses.len());
-    let mut peak_v = [0.0; 6];
-    let mut peak_a = [0.0; 6];
-    let mut prev_v: Option<Joints> = None;
     let mut prev = *seed;
+    let mut status = Feasibility::Feasible;
     for (k, pose) in poses.iter().enumerate() {
-        let time_s = k as f64 * dt_s;
-        let fail = |joint, kind, value, limit| {
-            Error::Infeasible(Violation {
-                time_s,
-                index: k,
-                joint,
-                kind,
-                value,
-                limit,
-            })
-        };
-        if iso_matrix(pose).iter().any(|x| !x.is_finite()) {
-            return Err(Error::InvalidTrajectory {
-                reason: format!("pose {k} is not finite"),
-            });
-        }
         let qk = match ik_nearest(pose, &prev, limits) {
             Ok(qk) => qk,
             Err(Error::Unreachable { .. }) => {
-                return Err(fail(0, ViolationKind::Unreachable, f64::NAN, f64::NAN))
+                status = Feasibility::Infeasible(Violation {
+                    time_s: k as f64 * dt_s,
+                    index: k,
+                    joint: 0,
+                    kind: ViolationKind::Unreachable,
+                    value: f64::NAN,
+                    limit: f64::NAN,
+                });
+                break;
             }
             Err(e) => return Err(e),
         };
-        for j in 0..6 {
-            if qk[j] < limits.pos_min[j] || qk[j] > limits.pos_max[j] {
-                let lim = if qk[j] < limits.pos_min[j] {
-                    limits.pos_min[j]
-                } else {
-                    limits.pos_max[j]
-                };
-                return Err(fail(j, ViolationKind::Position, qk[j], lim));
-            }
-        }
-        if k > 0 {
-            let mut v = [0.0; 6];
-            for j in 0..6 {
-                v[j] = (qk[j] - prev[j]) / dt_s;
-                if v[j].abs() > limits.vel_max[j] {
-                    return Err(fail(j, ViolationKind::Velocity, v[j], limits.vel_max[j]));
-                }
-                peak_v[j] = f64::max(peak_v[j], v[j].abs());
-            }
-            if let Some(pv) = prev_v {
-                for j in 0..6 {
-                    let a = (v[j] - pv[j]) / dt_s;
-                    if a.abs() > limits.acc_max[j] {
-                        return Err(fail(j, ViolationKind::Acceleration, a, limits.acc_max[j]));
-                    }
-                    peak_a[j] = f64::max(peak_a[j], a.abs());
-                }
-            }
-            prev_v = Some(v);
+        status = monitor.push(&qk, dt_s)?;
+        if !status.is_feasible() {
+            break;
         }
         prev = qk;
         q.push(qk);
     }
-    Ok(JointTrajectory {
-        dt_s,
-        q,
-        peak_velocity: peak_v,
-        peak_acceleration: peak_a,
+    Ok(TrajectoryCheck {
+        status,
+        trajectory: JointTrajectory {
+            dt_s,
+            q,
+            peak_velocity: monitor.peak_velocity(),
+            peak_acceleration: monitor.peak_acceleration(),
+        },
     })
 }

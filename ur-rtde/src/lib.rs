@@ -23,7 +23,11 @@ pub mod protocol;
 #[cfg(feature = "sim")]
 pub mod sim;
 
+pub use client::RtdeReceiver;
 pub use error::{Error, ProtocolError, Result};
+/// The geometry crate of this crate's public types (`Isometry3` poses), so that users name the
+/// same version: `use ur_rtde::nalgebra::Isometry3;`.
+pub use nalgebra;
 
 /// Controller constants shared by the client side and the simulator.
 pub(crate) mod sim_consts {

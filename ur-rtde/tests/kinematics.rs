@@ -140,8 +140,10 @@ fn trajectory_check_reports_the_first_violation_with_time_and_joint() {
             fk(&q)
         })
         .collect();
-    match check_trajectory(&poses, 0.002, &base, &l) {
-        Err(Error::Infeasible(v)) => {
+    let c = check_trajectory(&poses, 0.002, &base, &l).unwrap();
+    assert_eq!(c.trajectory.q.len(), 2, "the samples before the violation");
+    match c.status {
+        Feasibility::Infeasible(v) => {
             assert_eq!(v.kind, ViolationKind::Acceleration);
             assert_eq!(v.joint, 2);
             assert_eq!(v.index, 2);
@@ -154,10 +156,14 @@ fn trajectory_check_reports_the_first_violation_with_time_and_joint() {
     // Unreachable in the middle.
     let mut poses: Vec<_> = (0..10).map(|_| fk(&base)).collect();
     poses[5] = vector_to_pose(&[3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-    match check_trajectory(&poses, 0.002, &base, &l) {
-        Err(Error::Infeasible(v)) => assert_eq!((v.kind, v.index), (ViolationKind::Unreachable, 5)),
+    let c = check_trajectory(&poses, 0.002, &base, &l).unwrap();
+    match c.status {
+        Feasibility::Infeasible(v) => {
+            assert_eq!((v.kind, v.index), (ViolationKind::Unreachable, 5))
+        }
         other => panic!("{other:?}"),
     }
+    assert_eq!(c.trajectory.q.len(), 5);
     // A feasible slow sweep passes and reports its peaks.
     let poses: Vec<_> = (0..500)
         .map(|k| {
@@ -166,7 +172,9 @@ fn trajectory_check_reports_the_first_violation_with_time_and_joint() {
             fk(&q)
         })
         .collect();
-    let tr = check_trajectory(&poses, 0.002, &base, &l).unwrap();
+    let c = check_trajectory(&poses, 0.002, &base, &l).unwrap();
+    assert_eq!(c.status, Feasibility::Feasible);
+    let tr = c.trajectory;
     assert_eq!(tr.q.len(), 500);
     assert!((tr.peak_velocity[0] - 0.2 * PI).abs() < 1e-3);
 }
@@ -208,4 +216,127 @@ proptest! {
         let back = vector_to_pose(&pose_to_vector(&t));
         prop_assert!((back.to_homogeneous() - t.to_homogeneous()).abs().max() < 1e-12);
     }
+}
+
+#[test]
+fn target_monitor_checks_position_speed_and_acceleration_from_a_state() {
+    let l = JointLimits::ur5e();
+    // Beyond the position limit.
+    let m = TargetMonitor::new(l);
+    let v = m
+        .check(&[0.0, 0.0, 7.0, 0.0, 0.0, 0.0], 0.002)
+        .unwrap()
+        .violation()
+        .unwrap();
+    assert_eq!(
+        (v.kind, v.joint, v.limit),
+        (ViolationKind::Position, 2, 2.0 * PI)
+    );
+    // From rest, 1e-3 rad in 2 ms is 0.5 rad/s but 250 rad/s².
+    let m = TargetMonitor::at_rest(l, [0.0; 6]);
+    let v = m
+        .check(&[0.0, 0.0, 0.0, 1e-3, 0.0, 0.0], 0.002)
+        .unwrap()
+        .violation()
+        .unwrap();
+    assert_eq!(
+        (v.kind, v.joint, v.index),
+        (ViolationKind::Acceleration, 3, 0)
+    );
+    assert!((v.value - 250.0).abs() < 1e-9 && (v.time_s - 0.002).abs() < 1e-15);
+    assert!(
+        v.to_string()
+            .contains("joint 3 acceleration 250.0000 rad/s²"),
+        "{v}"
+    );
+    // The same step is fine when the joint already moves at 0.5 rad/s.
+    let m = TargetMonitor::from_state(l, [0.0; 6], [0.0, 0.0, 0.0, 0.5, 0.0, 0.0]);
+    assert_eq!(
+        m.check(&[0.0, 0.0, 0.0, 1e-3, 0.0, 0.0], 0.002).unwrap(),
+        Feasibility::Feasible
+    );
+    // Bad input is an error, not a status.
+    assert!(matches!(
+        m.check(&[f64::NAN; 6], 0.002),
+        Err(Error::NonFinite { joint: 0, .. })
+    ));
+    assert!(matches!(
+        m.check(&[0.0; 6], 0.0),
+        Err(Error::InvalidTrajectory { .. })
+    ));
+}
+
+/// The limits broken by `q` after `prev` (positions, speeds, accelerations), computed directly.
+fn independent(l: &JointLimits, hist: &[Joints], q: &Joints, dt: f64) -> bool {
+    let pos = (0..6).all(|j| q[j] >= l.pos_min[j] && q[j] <= l.pos_max[j]);
+    let n = hist.len();
+    let v = |a: &Joints, b: &Joints, j: usize| (b[j] - a[j]) / dt;
+    let vel = n < 1 || (0..6).all(|j| v(&hist[n - 1], q, j).abs() <= l.vel_max[j]);
+    let acc = n < 2
+        || (0..6).all(|j| {
+            ((v(&hist[n - 1], q, j) - v(&hist[n - 2], &hist[n - 1], j)) / dt).abs() <= l.acc_max[j]
+        });
+    pos && vel && acc
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn target_monitor_accepts_exactly_what_the_limits_allow(
+        steps in prop::collection::vec((0usize..6, -2e-3f64..2e-3, prop::bool::weighted(0.05)), 1..200),
+    ) {
+        let l = JointLimits::ur5e();
+        let dt = 0.002;
+        let mut m = TargetMonitor::new(l);
+        let mut accepted: Vec<Joints> = Vec::new();
+        let start = [0.1, -1.5, 1.4, -1.2, -1.5, 0.3];
+        for (j, dq, jump) in steps {
+            let mut t = accepted.last().copied().unwrap_or(start);
+            t[j] += if jump { 100.0 * dq } else { dq };
+            let expect = independent(&l, &accepted, &t, dt);
+            let got = m.push(&t, dt).unwrap();
+            prop_assert_eq!(got.is_feasible(), expect, "target {:?} after {:?}", t, accepted.last());
+            if expect {
+                accepted.push(t);
+            } else {
+                let v = got.violation().unwrap();
+                prop_assert_eq!(v.index, accepted.len());
+                prop_assert!(v.value.abs() > v.limit.abs() || v.kind == ViolationKind::Position);
+            }
+        }
+        prop_assert_eq!(m.len(), accepted.len());
+    }
+}
+
+#[test]
+fn a_following_monitor_lets_the_first_target_close_a_small_offset_only() {
+    let l = JointLimits::ur5e();
+    let q = [0.1, -1.5, 1.4, -1.2, -1.5, 0.3];
+    let mut near = q;
+    near[2] += 3e-4; // 0.15 rad/s over 2 ms: fine for the speed, 75 rad/s² from rest
+    assert!(TargetMonitor::at_rest(l, q)
+        .check(&near, 0.002)
+        .unwrap()
+        .violation()
+        .is_some());
+    let mut m = TargetMonitor::following(l, q, [0.0; 6]);
+    assert_eq!(m.push(&near, 0.002).unwrap(), Feasibility::Feasible);
+    // Holding it: the acceleration is judged from the arm's speed (0), not from the offset.
+    assert_eq!(m.push(&near, 0.002).unwrap(), Feasibility::Feasible);
+    let mut next = near;
+    next[2] += 3e-4; // now 0.15 rad/s from rest in one cycle: 75 rad/s²
+    let v = m.check(&next, 0.002).unwrap().violation().unwrap();
+    assert_eq!(
+        (v.kind, v.joint, v.index),
+        (ViolationKind::Acceleration, 2, 2)
+    );
+    // A 1 rad jump as the first target is a speed violation.
+    let mut jump = q;
+    jump[0] += 1.0;
+    let v = TargetMonitor::following(l, q, [0.0; 6])
+        .check(&jump, 0.002)
+        .unwrap()
+        .violation()
+        .unwrap();
+    assert_eq!((v.kind, v.joint), (ViolationKind::Velocity, 0));
 }

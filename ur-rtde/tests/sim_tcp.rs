@@ -54,7 +54,8 @@ fn receive_and_servo_scenario_real_time() {
     let mut q_seen = Vec::new();
     let mut q = q0;
     for k in 0..500 {
-        q[0] = q0[0] + 0.2 * (k as f64 + 1.0) / 500.0;
+        // A smooth start and stop (0.99 rad/s² peak): a ramp from rest would be refused.
+        q[0] = q0[0] + 0.1 * (1.0 - (std::f64::consts::PI * (k as f64 + 1.0) / 500.0).cos());
         ctl.servo_j(&q, &ServoParams::default()).unwrap();
         ctl.state().unwrap();
         let st = rx.receive().unwrap();
@@ -541,4 +542,90 @@ fn unknown_scripts_are_counted_not_run() {
     std::thread::sleep(Duration::from_millis(300));
     assert_eq!(s.counters().unknown_scripts, 1);
     assert_eq!(s.snapshot().runtime_state, ur_rtde::sim::runtime::STOPPED);
+}
+
+/// Every servo target that reaches the simulated controller is logged with its cycle; a 1 rad
+/// jump written straight into the registers (bypassing our client's checks) is in the log and
+/// `check_received` names it, while our client refuses the same jump before sending.
+#[test]
+fn received_targets_are_logged_and_checked_against_the_limits() {
+    use ur_rtde::control::script::{CMD_SERVOJ, REG_Q};
+    use ur_rtde::kinematics::{Feasibility, JointLimits, ViolationKind};
+    use ur_rtde::sim::{check_received, TargetCommand};
+    let s = sim(true);
+    let mut ctl = control(&s, 10.0);
+    let q0 = ctl.last_state().unwrap().actual_q.unwrap();
+    let mut q = q0;
+    for k in 1..=50 {
+        q[3] = q0[3] + 0.01 * (1.0 - (std::f64::consts::PI * k as f64 / 50.0).cos());
+        ctl.step_servo_j(&q, &ServoParams::default()).unwrap();
+    }
+    let mut jump = q;
+    jump[3] += 1.0;
+    assert!(matches!(
+        ctl.servo_j(&jump, &ServoParams::default()),
+        Err(Error::Infeasible(v)) if v.kind == ViolationKind::Velocity && v.joint == 3
+    ));
+    let log = s.received_targets();
+    let servos: Vec<_> = log
+        .iter()
+        .filter_map(|r| match r.command {
+            TargetCommand::ServoJ { q, time_s } => Some((r.tick, q, time_s)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        servos.len(),
+        50,
+        "one entry per servo_j, the refused one not among them"
+    );
+    assert!(
+        servos.windows(2).all(|w| w[1].0 == w[0].0 + 1),
+        "one per cycle"
+    );
+    assert_eq!(servos.last().unwrap().1, q);
+    assert_eq!(servos[0].2, 0.002);
+    let limits = JointLimits::ur5e();
+    assert_eq!(check_received(&log, &limits), Feasibility::Feasible);
+    // The same jump written into the registers by a client that does not check.
+    let mut raw = client(&s);
+    let names: Vec<String> = std::iter::once("input_int_register_24".to_owned())
+        .chain((0..6).map(|j| format!("input_double_register_{}", REG_Q + j)))
+        .chain(std::iter::once("input_double_register_31".to_owned()))
+        .collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    // Our control connection owns these inputs: IN_USE until it is gone.
+    assert!(matches!(raw.setup_inputs(&names), Err(Error::InUse { .. })));
+    drop(ctl);
+    let mut raw = client(&s);
+    let inputs = raw.setup_inputs(&names).unwrap();
+    raw.setup_outputs(&["timestamp"], 500.0).unwrap();
+    raw.start().unwrap();
+    // The program was left running when `ctl` dropped; feed it one raw servo command.
+    let mut v = vec![Value::Int32(CMD_SERVOJ)];
+    v.extend(jump.iter().map(|x| Value::Double(*x)));
+    v.push(Value::Double(0.002));
+    let before = s.received_targets().len();
+    raw.send(&inputs, &v).unwrap();
+    // The first state may predate the command's cycle: wait for the cycle that read it.
+    for _ in 0..50 {
+        if s.received_targets().len() > before {
+            break;
+        }
+        raw.receive().unwrap();
+    }
+    let log = s.received_targets();
+    assert_eq!(log.len(), before + 1);
+    // Lockstep: no cycle ran between the drop and this command, so the watchdog did not trip.
+    assert_eq!(s.counters().watchdog_trips, 0);
+    match check_received(&log, &limits) {
+        Feasibility::Infeasible(v) => {
+            assert_eq!(
+                (v.kind, v.joint, v.index),
+                (ViolationKind::Velocity, 3, before)
+            );
+            assert!((v.value - 500.0).abs() < 1e-6, "{v}");
+        }
+        other => panic!("{other:?}"),
+    }
 }

@@ -9,7 +9,18 @@ use std::process::ExitCode;
 use std::time::Duration;
 use ur_rtde::sim::{SimConfig, Simulator};
 
-fn parse(args: &[String]) -> Result<SimConfig, String> {
+const USAGE: &str = "usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep]
+
+A UR5e controller simulator: RTDE (30004), dashboard (29999) and script port (30003) on
+127.0.0.1 by default, until killed or --duration seconds have passed.";
+
+/// What the command line asks for.
+enum Command {
+    Run(Box<SimConfig>),
+    Help,
+}
+
+fn parse(args: &[String]) -> Result<Command, String> {
     let mut cfg = SimConfig::default();
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -32,26 +43,30 @@ fn parse(args: &[String]) -> Result<SimConfig, String> {
                 let v = val(a)?;
                 let s: f64 = v.parse().map_err(|e| format!("--duration {v:?}: {e}"))?;
                 if !(s.is_finite() && s > 0.0) {
-                    return Err(format!("--duration {s} must be a positive number of seconds"));
+                    return Err(format!(
+                        "--duration {s} must be a positive number of seconds"
+                    ));
                 }
                 cfg.duration = Some(Duration::from_secs_f64(s));
             }
             "--lockstep" => cfg.lockstep = true,
-            "-h" | "--help" => {
-                return Err("usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep]".into())
-            }
+            "-h" | "--help" => return Ok(Command::Help),
             other => return Err(format!("unknown argument {other:?}")),
         }
     }
-    Ok(cfg)
+    Ok(Command::Run(Box::new(cfg)))
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg = match parse(&args) {
-        Ok(c) => c,
+        Ok(Command::Run(c)) => *c,
+        Ok(Command::Help) => {
+            println!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {e}\n{USAGE}");
             return ExitCode::from(2);
         }
     };

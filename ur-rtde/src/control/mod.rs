@@ -8,26 +8,15 @@ use std::io::Write;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use crate::client::{ClientConfig, RobotState, RtdeClient, State};
+use crate::client::{ClientConfig, RobotState, RtdeClient, State, RECEIVER_OUTPUTS};
 use crate::error::{Error, Result};
-use crate::kinematics::{JointLimits, Joints};
+use crate::kinematics::{Feasibility, JointLimits, Joints, TargetMonitor};
 use crate::protocol::{InputRecipe, Value};
 use script::*;
 
-/// Output fields the control client streams.
-pub const CONTROL_OUTPUTS: &[&str] = &[
-    "timestamp",
-    "actual_q",
-    "actual_qd",
-    "target_q",
-    "actual_TCP_pose",
-    "robot_mode",
-    "safety_mode",
-    "runtime_state",
-    "safety_status_bits",
-    "output_int_register_24",
-    "output_int_register_25",
-];
+/// Output fields the control client streams beyond [`RECEIVER_OUTPUTS`] (every
+/// [`RobotState`] field): the program's status and acknowledged sequence number.
+pub const CONTROL_REGISTER_OUTPUTS: &[&str] = &["output_int_register_24", "output_int_register_25"];
 
 /// Input fields the control client writes (registers 24..33).
 pub const CONTROL_INPUTS: &[&str] = &[
@@ -149,19 +138,26 @@ pub struct ControlStats {
 /// ```
 /// # #[cfg(feature = "sim")] {
 /// use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
+/// use ur_rtde::kinematics::ViolationKind;
 /// use ur_rtde::sim::{SimConfig, Simulator};
 /// let sim = Simulator::start(SimConfig { lockstep: true, ..SimConfig::ephemeral() })?;
 /// let cfg = ControlConfig { script_port: sim.script_addr().port(), ..ControlConfig::default() };
 /// let mut robot = RobotControl::connect("127.0.0.1", sim.rtde_addr().port(), cfg)?;
-/// let mut q = robot.last_state().and_then(|s| s.actual_q).expect("in the recipe");
-/// let target0 = q[0] + 0.1;
-/// let mut reached = q;
-/// for _ in 0..100 {
-///     q[0] += 0.001;
+/// let q0 = robot.last_state().and_then(|s| s.actual_q).expect("in the recipe");
+/// let target0 = q0[0] + 0.1;
+/// let (mut q, mut reached) = (q0, q0);
+/// // 0.1 rad in 0.2 s, starting and ending at rest (a jump would be refused: see `servo_j`).
+/// for k in 1..=100 {
+///     q[0] = q0[0] + 0.05 * (1.0 - (std::f64::consts::PI * k as f64 / 100.0).cos());
 ///     reached = robot.step_servo_j(&q, &ServoParams::default())?.actual_q.expect("in the recipe");
 /// }
 /// assert!((reached[0] - target0).abs() < 1e-6);
 /// assert!(robot.servo_j(&[f64::NAN; 6], &ServoParams::default()).is_err());
+/// // 0.1 rad in one cycle from rest: refused before sending, the violation says why.
+/// q[0] += 0.1;
+/// let v = robot.check_servo_j(&q, &ServoParams::default())?.violation().expect("too fast");
+/// assert_eq!((v.kind, v.joint), (ViolationKind::Velocity, 0));
+/// assert!(matches!(robot.servo_j(&q, &ServoParams::default()), Err(ur_rtde::Error::Infeasible(_))));
 /// assert_eq!(robot.stats().missed_cycles, 0);
 /// robot.stop_script()?;
 /// # }
@@ -176,6 +172,8 @@ pub struct RobotControl {
     stats: ControlStats,
     last_timestamp: Option<f64>,
     last: Option<RobotState>,
+    /// The stream of servo targets sent since the last other command.
+    servo: Option<TargetMonitor>,
 }
 
 impl RobotControl {
@@ -184,7 +182,12 @@ impl RobotControl {
     pub fn connect(host: &str, rtde_port: u16, config: ControlConfig) -> Result<RobotControl> {
         in_range("watchdog_hz", config.watchdog_hz, 0.1, 500.0)?;
         let mut client = RtdeClient::connect(host, rtde_port, config.client)?;
-        client.setup_outputs(CONTROL_OUTPUTS, 500.0)?;
+        let outputs: Vec<&str> = RECEIVER_OUTPUTS
+            .iter()
+            .chain(CONTROL_REGISTER_OUTPUTS)
+            .copied()
+            .collect();
+        client.setup_outputs(&outputs, 500.0)?;
         let inputs = client.setup_inputs(CONTROL_INPUTS)?;
         client.start()?;
         let mut rc = RobotControl {
@@ -195,6 +198,7 @@ impl RobotControl {
             stats: ControlStats::default(),
             last_timestamp: None,
             last: None,
+            servo: None,
         };
         // The first state arrives on `start`; after it, one state per command.
         rc.raw_state()?;
@@ -273,6 +277,9 @@ impl RobotControl {
     }
 
     fn send_command(&mut self, cmd: i32, q: Joints, a: f64, p: &ServoParams) -> Result<()> {
+        if cmd != CMD_SERVOJ {
+            self.servo = None;
+        }
         self.seq = self.seq.wrapping_add(1);
         let mut v = Vec::with_capacity(12);
         v.push(Value::Int32(cmd));
@@ -285,12 +292,44 @@ impl RobotControl {
         Ok(())
     }
 
+    /// The check [`servo_j`](Self::servo_j) applies to `q`, without sending: its position, and
+    /// the speed and acceleration it implies over `params.time_s` after the last servo target;
+    /// the first target after another command is checked from the last state's `actual_q` and
+    /// `actual_qd` ([`TargetMonitor::following`]).
+    pub fn check_servo_j(&self, q: &Joints, params: &ServoParams) -> Result<Feasibility> {
+        params.validate()?;
+        self.servo_monitor().check(q, params.time_s)
+    }
+
+    fn servo_monitor(&self) -> TargetMonitor {
+        match &self.servo {
+            Some(m) => m.clone(),
+            None => {
+                let s = self.last.unwrap_or_default();
+                match s.actual_q {
+                    Some(q) => {
+                        TargetMonitor::following(self.limits, q, s.actual_qd.unwrap_or([0.0; 6]))
+                    }
+                    None => TargetMonitor::new(self.limits),
+                }
+            }
+        }
+    }
+
     /// Streams one `servoj` target (call at the control rate). Rejects non-finite targets,
-    /// targets outside the joint limits and bad parameters before anything is sent.
+    /// bad parameters and targets beyond the joint position, speed or acceleration limits
+    /// ([`check_servo_j`](Self::check_servo_j); [`Error::Infeasible`] with the violation)
+    /// before anything is sent.
     pub fn servo_j(&mut self, q: &Joints, params: &ServoParams) -> Result<()> {
         self.limits.check_position("servo_j target", q)?;
         params.validate()?;
-        self.send_command(CMD_SERVOJ, *q, 0.0, params)
+        let mut monitor = self.servo_monitor();
+        if let Feasibility::Infeasible(v) = monitor.push(q, params.time_s)? {
+            return Err(Error::Infeasible(v));
+        }
+        self.send_command(CMD_SERVOJ, *q, 0.0, params)?;
+        self.servo = Some(monitor);
+        Ok(())
     }
 
     /// `servo_j` then the next state: one lockstep cycle.

@@ -23,7 +23,9 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-pub use robot::{mode, runtime, SimCounters, Snapshot, DT_S};
+pub use robot::{
+    check_received, mode, runtime, ReceivedTarget, SimCounters, Snapshot, TargetCommand, DT_S,
+};
 
 use crate::error::{Error, Result};
 use crate::kinematics::{JointLimits, Joints};
@@ -51,6 +53,9 @@ pub struct SimConfig {
     pub limits: JointLimits,
     /// Controller version reported by `v`.
     pub controller_version: ControllerVersion,
+    /// How many received motion commands [`SimHandle::received_targets`] keeps (the oldest
+    /// are dropped beyond it and counted in [`SimCounters::targets_dropped`]; 0 keeps none).
+    pub target_log_capacity: usize,
 }
 
 impl Default for SimConfig {
@@ -70,6 +75,7 @@ impl Default for SimConfig {
                 bugfix: 0,
                 build: 1215,
             },
+            target_log_capacity: 1 << 20,
         }
     }
 }
@@ -270,7 +276,7 @@ impl Simulator {
                 .map_err(|e| Error::io("local address", e, Duration::ZERO))
         };
         let (rtde, dashboard, script) = (addr(&rtde_l)?, addr(&dash_l)?, addr(&script_l)?);
-        let robot = Robot::new(config.initial_q, config.limits);
+        let robot = Robot::new(config.initial_q, config.limits, config.target_log_capacity);
         let first = Arc::new(robot.s.clone());
         let shared = Arc::new(Shared {
             robot: Mutex::new(robot),
@@ -389,6 +395,33 @@ impl SimHandle {
     /// Connected RTDE clients.
     pub fn rtde_clients(&self) -> u64 {
         self.shared.clients.load(Ordering::Relaxed)
+    }
+
+    /// Every motion command the simulated controller's program read (servoj, speedj, movej,
+    /// movel, stopj), oldest first, with the cycle it was read in and the arm's state then —
+    /// what reached the controller, not what a client meant to send.
+    ///
+    /// # Examples
+    /// ```
+    /// use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
+    /// use ur_rtde::kinematics::{Feasibility, JointLimits};
+    /// use ur_rtde::sim::{check_received, SimConfig, Simulator, TargetCommand};
+    /// let sim = Simulator::start(SimConfig { lockstep: true, ..SimConfig::ephemeral() })?;
+    /// let cfg = ControlConfig { script_port: sim.script_addr().port(), ..ControlConfig::default() };
+    /// let mut robot = RobotControl::connect("127.0.0.1", sim.rtde_addr().port(), cfg)?;
+    /// let mut q = SimConfig::default().initial_q;
+    /// for _ in 0..10 {
+    ///     q[0] += 1e-4;
+    ///     robot.step_servo_j(&q, &ServoParams::default())?;
+    /// }
+    /// robot.stop_script()?;
+    /// let log = sim.received_targets();
+    /// assert_eq!(log.iter().filter(|r| matches!(r.command, TargetCommand::ServoJ { .. })).count(), 10);
+    /// assert_eq!(check_received(&log, &JointLimits::ur5e()), Feasibility::Feasible);
+    /// # Ok::<(), ur_rtde::Error>(())
+    /// ```
+    pub fn received_targets(&self) -> Vec<ReceivedTarget> {
+        self.shared.robot().targets.iter().copied().collect()
     }
 
     /// Messages the simulated controller logged (watchdog, unknown scripts, bad packages).

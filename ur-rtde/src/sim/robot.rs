@@ -5,9 +5,11 @@ use std::collections::HashMap;
 
 use crate::control::script as ours;
 use crate::kinematics::{
-    fk, fk_frames, ik_nearest, pose_to_vector, vector_to_pose, JointLimits, Joints,
+    fk, fk_frames, ik_nearest, pose_to_vector, vector_to_pose, Feasibility, JointLimits, Joints,
+    TargetMonitor, Violation, ViolationKind,
 };
 use crate::protocol::{FieldType, Register, Value};
+use std::collections::VecDeque;
 
 /// One controller cycle (500 Hz).
 pub const DT_S: f64 = 0.002;
@@ -276,6 +278,138 @@ impl Source {
     }
 }
 
+/// A motion command as the simulated controller's program received it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TargetCommand {
+    /// `servoj(q, t = time_s)`.
+    ServoJ {
+        /// Target joints (rad).
+        q: Joints,
+        /// Time to reach it (s).
+        time_s: f64,
+    },
+    /// `speedj(qd, a)`.
+    SpeedJ {
+        /// Joint speeds (rad/s).
+        qd: Joints,
+        /// Acceleration (rad/s²).
+        a: f64,
+    },
+    /// `movej(q, a, v)`.
+    MoveJ {
+        /// Goal joints (rad).
+        q: Joints,
+        /// Joint speed (rad/s).
+        v: f64,
+        /// Joint acceleration (rad/s²).
+        a: f64,
+    },
+    /// `movel(pose, a, v)` (or ur_rtde's moveJ_IK: a pose reached in joint space).
+    MoveL {
+        /// Goal flange pose (x, y, z m; rotation vector rad).
+        pose: [f64; 6],
+        /// Tool speed (m/s).
+        v: f64,
+        /// Tool acceleration (m/s²).
+        a: f64,
+    },
+    /// `stopj(a)` / `stopl(a)`.
+    StopJ {
+        /// Deceleration.
+        a: f64,
+    },
+}
+
+/// One command the simulated controller received, when, and where the arm was then.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReceivedTarget {
+    /// Controller cycle it was read in (its `timestamp` is `tick · 0.002 s`).
+    pub tick: u64,
+    /// The command.
+    pub command: TargetCommand,
+    /// `actual_q` when it was read.
+    pub actual_q: Joints,
+    /// `actual_qd` when it was read.
+    pub actual_qd: Joints,
+}
+
+impl ReceivedTarget {
+    /// Controller time (s) it was read at.
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * DT_S
+    }
+}
+
+/// Checks a log of received commands against `limits`: servo targets for their position and
+/// the speed and acceleration they imply (a servo stream continues from the previous servo
+/// target; its first target starts from the arm's state, as in
+/// [`TargetMonitor::following`]), `speedj` speeds, `movej` goals and
+/// every speed/acceleration parameter. The first violation's `index` is its index in `log`.
+pub fn check_received(log: &[ReceivedTarget], limits: &JointLimits) -> Feasibility {
+    let mut servo: Option<TargetMonitor> = None;
+    for (i, r) in log.iter().enumerate() {
+        let fail = |joint: usize, kind, value: f64, limit: f64| {
+            Feasibility::Infeasible(Violation {
+                time_s: r.time_s(),
+                index: i,
+                joint,
+                kind,
+                value,
+                limit,
+            })
+        };
+        let scalar = |value: f64, limit: f64, kind| {
+            (!(value.is_finite() && value.abs() <= limit)).then(|| fail(0, kind, value, limit))
+        };
+        let bad = match r.command {
+            TargetCommand::ServoJ { q, time_s } => {
+                let mut m = servo
+                    .take()
+                    .unwrap_or_else(|| TargetMonitor::following(*limits, r.actual_q, r.actual_qd));
+                let dt = if time_s.is_finite() && time_s > 0.0 {
+                    time_s
+                } else {
+                    DT_S
+                };
+                let status = match m.push(&q, dt) {
+                    Ok(s) => s,
+                    Err(_) => fail(0, ViolationKind::Position, f64::NAN, f64::NAN),
+                };
+                servo = Some(m);
+                match status {
+                    Feasibility::Feasible => None,
+                    Feasibility::Infeasible(v) => Some(fail(v.joint, v.kind, v.value, v.limit)),
+                }
+            }
+            TargetCommand::SpeedJ { qd, a } => (0..6)
+                .find_map(|j| scalar(qd[j], limits.vel_max[j], ViolationKind::Velocity).map(|_| j))
+                .map(|j| fail(j, ViolationKind::Velocity, qd[j], limits.vel_max[j]))
+                .or_else(|| scalar(a, limits.acc_max[0], ViolationKind::Acceleration)),
+            TargetCommand::MoveJ { q, v, a } => (0..6)
+                .find(|&j| !(q[j] >= limits.pos_min[j] && q[j] <= limits.pos_max[j]))
+                .map(|j| {
+                    let lim = if q[j] < limits.pos_min[j] {
+                        limits.pos_min[j]
+                    } else {
+                        limits.pos_max[j]
+                    };
+                    fail(j, ViolationKind::Position, q[j], lim)
+                })
+                .or_else(|| scalar(v, limits.vel_max[0], ViolationKind::Velocity))
+                .or_else(|| scalar(a, limits.acc_max[0], ViolationKind::Acceleration)),
+            TargetCommand::MoveL { .. } => None,
+            TargetCommand::StopJ { a } => scalar(a, limits.acc_max[0], ViolationKind::Acceleration),
+        };
+        if !matches!(r.command, TargetCommand::ServoJ { .. }) {
+            servo = None;
+        }
+        if let Some(f) = bad {
+            return f;
+        }
+    }
+    Feasibility::Feasible
+}
+
 /// Counters the simulator reports.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SimCounters {
@@ -289,6 +423,8 @@ pub struct SimCounters {
     pub protocol_errors: u64,
     /// Cycles the real-time clock fell behind and skipped.
     pub skipped_cycles: u64,
+    /// Received commands dropped from the front of the full target log.
+    pub targets_dropped: u64,
 }
 
 pub(crate) struct Robot {
@@ -301,6 +437,11 @@ pub(crate) struct Robot {
     pub counters: SimCounters,
     pub loaded: Option<String>,
     pub messages: Vec<String>,
+    /// Every motion command the program read (bounded; oldest dropped).
+    pub targets: VecDeque<ReceivedTarget>,
+    pub target_log_capacity: usize,
+    /// An input package arrived since the last cycle.
+    pub fresh_input: bool,
 }
 
 fn sign(x: f64) -> f64 {
@@ -323,7 +464,7 @@ fn approach_speed(e: f64, a: f64, vcap: f64, t_s: f64) -> f64 {
 }
 
 impl Robot {
-    pub fn new(q: Joints, limits: JointLimits) -> Robot {
+    pub fn new(q: Joints, limits: JointLimits, target_log_capacity: usize) -> Robot {
         let mut r = Robot {
             s: Snapshot {
                 tick: 0,
@@ -357,6 +498,9 @@ impl Robot {
             counters: SimCounters::default(),
             loaded: None,
             messages: Vec::new(),
+            targets: VecDeque::new(),
+            target_log_capacity,
+            fresh_input: false,
         };
         r.update_cartesian(0.0);
         r
@@ -379,9 +523,27 @@ impl Robot {
         self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
     }
 
+    /// Logs a command the program read.
+    fn log_target(&mut self, command: TargetCommand) {
+        if self.target_log_capacity == 0 {
+            return;
+        }
+        if self.targets.len() >= self.target_log_capacity {
+            self.targets.pop_front();
+            self.counters.targets_dropped += 1;
+        }
+        self.targets.push_back(ReceivedTarget {
+            tick: self.s.tick,
+            command,
+            actual_q: self.s.q,
+            actual_qd: self.s.qd,
+        });
+    }
+
     /// Writes an input field; `true` if the field is one this simulator stores.
     pub fn write_input(&mut self, name: &str, v: Value) {
         let tick = self.s.tick;
+        self.fresh_input = true;
         if let Some(r) = Register::parse(name) {
             match (r, v) {
                 (Register::InputInt(i), Value::Int32(x)) => self.s.in_int[i] = x,
@@ -498,6 +660,7 @@ impl Robot {
     /// One cycle: program step, watchdog, motion, bookkeeping.
     pub fn tick(&mut self) {
         self.program_step();
+        self.fresh_input = false;
         self.watchdog_step();
         self.integrate();
         self.program_done_step();
@@ -542,6 +705,18 @@ impl Robot {
         use ours::*;
         let cmd = self.s.in_int[REG_CMD];
         let a = self.s.in_double[REG_ACC];
+        if self.fresh_input {
+            let q = self.q_regs(REG_Q);
+            match cmd {
+                CMD_SERVOJ => self.log_target(TargetCommand::ServoJ {
+                    q,
+                    time_s: self.s.in_double[REG_TIME],
+                }),
+                CMD_SPEEDJ => self.log_target(TargetCommand::SpeedJ { qd: q, a }),
+                CMD_STOPJ => self.log_target(TargetCommand::StopJ { a }),
+                _ => {}
+            }
+        }
         match cmd {
             CMD_SERVOJ => {
                 if let Some(target) = self.safe_target(self.q_regs(REG_Q)) {
@@ -580,6 +755,19 @@ impl Robot {
         let mut executing = executing;
         let mut waiting = waiting;
         if RT.contains(&cmd) {
+            if self.fresh_input {
+                match cmd {
+                    11 => self.log_target(TargetCommand::ServoJ {
+                        q: q6(self),
+                        time_s: d(self, 8),
+                    }),
+                    9 => self.log_target(TargetCommand::SpeedJ {
+                        qd: q6(self),
+                        a: d(self, 6),
+                    }),
+                    _ => {}
+                }
+            }
             match cmd {
                 11 => {
                     if let Some(target) = self.safe_target(q6(self)) {
@@ -610,6 +798,20 @@ impl Robot {
             executing = true;
             let asynchronous = self.s.in_int[off + 1] != 0;
             let mut blocking = false;
+            match cmd {
+                1 | 4 => self.log_target(TargetCommand::MoveJ {
+                    q: q6(self),
+                    v: d(self, 6),
+                    a: d(self, 7),
+                }),
+                2 | 3 => self.log_target(TargetCommand::MoveL {
+                    pose: q6(self),
+                    v: d(self, 6),
+                    a: d(self, 7),
+                }),
+                15 | 16 | 33 | 34 => self.log_target(TargetCommand::StopJ { a: d(self, 0) }),
+                _ => {}
+            }
             match cmd {
                 1 | 4 => {
                     if let Some(goal) = self.safe_target(q6(self)) {

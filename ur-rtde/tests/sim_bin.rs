@@ -1,0 +1,39 @@
+//! The `ur-rtde-sim` binary's command line: `--help` is a success, a bad argument a usage error.
+
+use std::process::Command;
+
+fn sim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ur-rtde-sim"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn help_exits_zero_with_the_usage_on_stdout() {
+    for flag in ["--help", "-h"] {
+        let out = sim(&[flag]);
+        assert_eq!(out.status.code(), Some(0), "{flag}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.starts_with("usage: ur-rtde-sim"), "{text}");
+        assert!(out.stderr.is_empty());
+    }
+}
+
+#[test]
+fn bad_arguments_are_usage_errors() {
+    for args in [
+        &["--bogus"][..],
+        &["--rtde-port", "70000"],
+        &["--duration", "-1"],
+        &["--host"],
+    ] {
+        let out = sim(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with("error: ") && err.contains("usage:"),
+            "{err}"
+        );
+    }
+}
