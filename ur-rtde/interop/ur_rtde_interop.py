@@ -1,14 +1,16 @@
 """Interoperability test: SDU's ur_rtde 1.6.5 (PyPI `ur-rtde`) against our simulator.
 
 The simulator must already listen on HOST (default 127.0.0.1) ports 30004, 29999, 30003
-(ur_rtde's control interface cannot be given other ports). Rates are judged by the spacing of
-the controller timestamps, never by wall-clock time.
+(ur_rtde's control interface cannot be given other ports), booted as a UR5e boots (POWER_OFF,
+the default of `ur-rtde-sim`). Rates are judged by the spacing of the controller timestamps,
+never by wall-clock time.
 
     python ur-rtde/interop/ur_rtde_interop.py [HOST]
 """
 import sys
 import time
 
+import dashboard_client
 import rtde_control
 import rtde_receive
 
@@ -36,8 +38,30 @@ def read_for(rr, seconds):
     return out
 
 
+def wait_mode(rr, mode, seconds=10.0):
+    end = time.time() + seconds
+    while time.time() < end and rr.getRobotMode() != mode:
+        time.sleep(0.02)
+    return rr.getRobotMode()
+
+
 rr = rtde_receive.RTDEReceiveInterface(HOST)
 check(rr.isConnected(), "RTDEReceiveInterface connected")
+check(rr.getRobotMode() == 3, f"boots POWER_OFF (robot_mode {rr.getRobotMode()})")
+
+# A program before the power-on sequence is refused: ur_rtde's upload never starts.
+try:
+    rtde_control.RTDEControlInterface(HOST)
+    check(False, "RTDEControlInterface refused while POWER_OFF")
+except RuntimeError as e:
+    check("Failed to start control script" in str(e), f"RTDEControlInterface refused while POWER_OFF ({e})")
+
+db = dashboard_client.DashboardClient(HOST)
+db.connect()
+db.powerOn()
+check(wait_mode(rr, 5) == 5, "dashboard power on: IDLE after the power-on delay")
+db.brakeRelease()
+check(wait_mode(rr, 7) == 7, "dashboard brake release: RUNNING")
 samples = read_for(rr, 2.0)
 ts = [t for t, _ in samples]
 check(len(ts) > 50, f"received {len(ts)} distinct timestamps in 2 s")
@@ -90,6 +114,28 @@ q_sp = rr.getActualQ()
 check(q_sp[5] - q_end[5] > 0.02, f"speedJ moved joint 5 by {q_sp[5] - q_end[5]:.3f} rad")
 qd = rr.getActualQd()
 check(max(abs(x) for x in qd) < 1e-6, "speedStop brought the joints to rest")
+
+# A 1 rad servoJ jump: the controller makes a protective stop; unlock only after 5 s.
+q_now = rr.getActualQ()
+jump = list(q_now)
+jump[0] += 1.0
+rc.servoJ(jump, 0.0, 0.0, 0.004, 0.1, 300)
+time.sleep(0.3)
+check(rr.getSafetyMode() == 3, f"1 rad servoJ jump: protective stop (safety_mode {rr.getSafetyMode()})")
+check(not rc.isProgramRunning(), "the protective stop stopped the program")
+check(abs(rr.getActualQ()[0] - q_now[0]) < 0.05, "the jump was not executed")
+try:
+    db.unlockProtectiveStop()
+    check(False, "unlock refused within 5 s")
+except RuntimeError as e:
+    check("5s" in str(e), f"unlock refused within 5 s ({e})")
+time.sleep(5.2)
+db.unlockProtectiveStop()
+check(rr.getSafetyMode() == 1 or (time.sleep(0.1) or rr.getSafetyMode() == 1), "unlocked after 5 s: NORMAL")
+db.closeSafetyPopup()
+check(rc.reuploadScript(), "the control script runs again after the unlock")
+time.sleep(0.1)
+check(rc.isProgramRunning(), f"rtde_control program running again (safety_mode {rr.getSafetyMode()}, runtime_state {rr.getRuntimeState()})")
 
 rc.stopScript()
 time.sleep(0.2)

@@ -264,6 +264,19 @@ pub enum Error {
         /// What happened.
         reason: String,
     },
+    /// The controller cannot run a program now (robot not RUNNING, safety stop, local
+    /// control); the message says what to do on the pendant or the dashboard.
+    #[error("the robot is not ready: {0}")]
+    NotReady(crate::control::NotReady),
+    /// The control program stopped during a run; `cause` is read from safety_mode,
+    /// robot_mode and runtime_state.
+    #[error("the control program stopped (runtime_state {runtime_state}): {cause}")]
+    Stopped {
+        /// Why.
+        cause: crate::control::StopCause,
+        /// runtime_state seen.
+        runtime_state: u32,
+    },
     /// A dashboard command got a reply that does not mean success.
     #[error("dashboard command {command:?} failed: {reply:?}")]
     Dashboard {

@@ -592,6 +592,11 @@ impl TargetMonitor {
         }
     }
 
+    /// The same history checked against other limits from now on.
+    pub fn with_limits(self, limits: JointLimits) -> TargetMonitor {
+        TargetMonitor { limits, ..self }
+    }
+
     /// The limits checked.
     pub fn limits(&self) -> &JointLimits {
         &self.limits

@@ -386,9 +386,9 @@ fn stalled_control_loop_triggers_the_watchdog_stop() {
     assert!(
         matches!(
             err,
-            Some(Error::ProgramNotRunning {
+            Some(Error::Stopped {
                 runtime_state: 1,
-                ..
+                cause: ur_rtde::control::StopCause::Stopped,
             })
         ),
         "{err:?}"
@@ -472,7 +472,12 @@ fn client_rejects_garbage_from_a_server() {
 
 #[test]
 fn dashboard_commands_and_program_state() {
-    let s = sim(false);
+    let s = Simulator::start(SimConfig {
+        power_on_delay: Duration::from_millis(50),
+        brake_release_delay: Duration::from_millis(50),
+        ..SimConfig::ephemeral()
+    })
+    .unwrap();
     let mut d = DashboardClient::connect(
         "127.0.0.1",
         s.dashboard_addr().port(),
@@ -484,9 +489,20 @@ fn dashboard_commands_and_program_state() {
     d.power_off().unwrap();
     assert_eq!(d.robot_mode().unwrap(), RobotMode::PowerOff);
     d.power_on().unwrap();
-    assert_eq!(d.robot_mode().unwrap(), RobotMode::Idle);
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::PowerOn);
+    let wait_for = |d: &mut DashboardClient, m: RobotMode| {
+        for _ in 0..200 {
+            if d.robot_mode().unwrap() == m {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!("never {m:?}");
+    };
+    wait_for(&mut d, RobotMode::Idle);
     d.brake_release().unwrap();
-    assert_eq!(d.robot_mode().unwrap(), RobotMode::Running);
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::Idle, "releasing");
+    wait_for(&mut d, RobotMode::Running);
     assert!(
         matches!(d.play(), Err(Error::Dashboard { .. })),
         "nothing loaded"
@@ -596,12 +612,26 @@ fn received_targets_are_logged_and_checked_against_the_limits() {
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
     // Our control connection owns these inputs: IN_USE until it is gone.
     assert!(matches!(raw.setup_inputs(&names), Err(Error::InUse { .. })));
+    // Dropping the control connection ends the program with its exit command.
     drop(ctl);
     let mut raw = client(&s);
+    ur_rtde::control::upload(
+        "127.0.0.1",
+        s.script_addr().port(),
+        &ur_rtde::control::script::program(10.0),
+        ClientConfig::default(),
+    )
+    .unwrap();
     let inputs = raw.setup_inputs(&names).unwrap();
     raw.setup_outputs(&["timestamp"], 500.0).unwrap();
     raw.start().unwrap();
-    // The program was left running when `ctl` dropped; feed it one raw servo command.
+    for _ in 0..100 {
+        if s.snapshot().runtime_state == 2 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(s.counters().programs_started, 2);
     let mut v = vec![Value::Int32(CMD_SERVOJ)];
     v.extend(jump.iter().map(|x| Value::Double(*x)));
     v.push(Value::Double(0.002));
@@ -628,4 +658,15 @@ fn received_targets_are_logged_and_checked_against_the_limits() {
         }
         other => panic!("{other:?}"),
     }
+    // The simulated controller refused it too: a protective stop, the program stopped.
+    let snap = s.snapshot();
+    assert_eq!((snap.safety_mode, snap.runtime_state), (3, 1));
+    assert_eq!(s.counters().protective_stops, 1);
+    assert!(
+        s.log()
+            .iter()
+            .any(|l| l.starts_with("protective stop: servoj target: joint 3 speed")),
+        "{:?}",
+        s.log()
+    );
 }

@@ -2,17 +2,21 @@
 //!
 //! ```text
 //! ur-rtde-sim [--host 127.0.0.1] [--rtde-port 30004] [--dashboard-port 29999]
-//!             [--script-port 30003] [--duration SECONDS] [--lockstep]
+//!             [--script-port 30003] [--duration SECONDS] [--lockstep] [--ready]
+//!             [--local-control]
 //! ```
 
 use std::process::ExitCode;
 use std::time::Duration;
 use ur_rtde::sim::{SimConfig, Simulator};
 
-const USAGE: &str = "usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep]
+const USAGE: &str = "usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep] [--ready] [--local-control]
 
 A UR5e controller simulator: RTDE (30004), dashboard (29999) and script port (30003) on
-127.0.0.1 by default, until killed or --duration seconds have passed.";
+127.0.0.1 by default, until killed or --duration seconds have passed. It boots as a UR5e
+does, POWER_OFF with the brakes engaged: dashboard `power on`, then `brake release`, before a
+program runs. --ready starts RUNNING instead; --local-control refuses remote commands and
+programs as a pendant in local mode does.";
 
 /// What the command line asks for.
 enum Command {
@@ -21,7 +25,7 @@ enum Command {
 }
 
 fn parse(args: &[String]) -> Result<Command, String> {
-    let mut cfg = SimConfig::default();
+    let mut cfg = SimConfig::strict();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
@@ -50,6 +54,8 @@ fn parse(args: &[String]) -> Result<Command, String> {
                 cfg.duration = Some(Duration::from_secs_f64(s));
             }
             "--lockstep" => cfg.lockstep = true,
+            "--ready" => cfg.ready = true,
+            "--local-control" => cfg.remote_control = false,
             "-h" | "--help" => return Ok(Command::Help),
             other => return Err(format!("unknown argument {other:?}")),
         }
@@ -70,13 +76,19 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let ready = cfg.ready;
     match Simulator::start(cfg) {
         Ok(sim) => {
             println!(
-                "ur-rtde-sim: RTDE {} dashboard {} script {}",
+                "ur-rtde-sim: RTDE {} dashboard {} script {} ({})",
                 sim.rtde_addr(),
                 sim.dashboard_addr(),
-                sim.script_addr()
+                sim.script_addr(),
+                if ready {
+                    "ready: RUNNING"
+                } else {
+                    "POWER_OFF: power on, then brake release"
+                }
             );
             sim.wait();
             ExitCode::SUCCESS

@@ -2,7 +2,10 @@
 //! `servo_j`/`speed_j`/`stop_j`/`stop_script` through input registers 24..47, with the
 //! controller's RTDE watchdog stopping the robot if the PC stops sending.
 
+mod readiness;
 pub mod script;
+
+pub use readiness::{preflight, robot_mode_name, safety_mode_name, NotReady, StopCause};
 
 use std::io::Write;
 use std::net::TcpStream;
@@ -47,6 +50,9 @@ pub struct ControlConfig {
     pub client: ClientConfig,
     /// Limits targets are checked against before sending.
     pub limits: JointLimits,
+    /// The dashboard port (29999 on a robot) to ask `is in remote control` before the upload;
+    /// `None` skips that question (robot_mode and safety_mode are always checked).
+    pub dashboard_port: Option<u16>,
 }
 
 impl Default for ControlConfig {
@@ -58,6 +64,7 @@ impl Default for ControlConfig {
             startup_timeout: Duration::from_secs(5),
             client: ClientConfig::default(),
             limits: JointLimits::ur5e(),
+            dashboard_port: None,
         }
     }
 }
@@ -174,6 +181,8 @@ pub struct RobotControl {
     last: Option<RobotState>,
     /// The stream of servo targets sent since the last other command.
     servo: Option<TargetMonitor>,
+    /// The exit command was sent (by `stop_script`); otherwise drop sends it.
+    exited: bool,
 }
 
 impl RobotControl {
@@ -199,9 +208,19 @@ impl RobotControl {
             last_timestamp: None,
             last: None,
             servo: None,
+            exited: false,
         };
         // The first state arrives on `start`; after it, one state per command.
         rc.raw_state()?;
+        // Never upload to a controller that would refuse the program: say what to do instead.
+        let remote = match config.dashboard_port {
+            Some(port) => Some(
+                crate::dashboard::DashboardClient::connect(host, port, config.client.timeout)?
+                    .is_in_remote_control()?,
+            ),
+            None => None,
+        };
+        preflight(&rc.last.unwrap_or_default(), remote).map_err(Error::NotReady)?;
         upload(
             host,
             config.script_port,
@@ -217,6 +236,9 @@ impl RobotControl {
             if runtime_state == crate::sim_consts::PLAYING && s.i32("output_int_register_24")? == 1
             {
                 break;
+            }
+            if let Err(e) = preflight(&s.robot_state(), None) {
+                return Err(Error::NotReady(e));
             }
             if Instant::now() >= deadline {
                 return Err(Error::ProgramNotRunning {
@@ -246,16 +268,16 @@ impl RobotControl {
         Ok(s)
     }
 
-    /// The next state. An error if the program has stopped (watchdog, dashboard `stop`,
-    /// protective stop).
+    /// The next state. [`Error::Stopped`] with the cause (protective stop, power off, pause,
+    /// watchdog or stop) if the program has stopped.
     pub fn state(&mut self) -> Result<RobotState> {
         let s = self.raw_state()?;
         let rs = s.robot_state();
         let runtime_state = rs.runtime_state.unwrap_or(0);
         if runtime_state != crate::sim_consts::PLAYING || s.i32("output_int_register_24")? != 1 {
-            return Err(Error::ProgramNotRunning {
+            return Err(Error::Stopped {
+                cause: StopCause::of(&rs),
                 runtime_state,
-                reason: "the control program stopped (watchdog, dashboard stop or exit)".into(),
             });
         }
         Ok(rs)
@@ -356,8 +378,11 @@ impl RobotControl {
         self.send_command(CMD_IDLE, [0.0; 6], 0.0, &ServoParams::default())
     }
 
-    /// Leaves the control program (the robot stops) and waits until it has.
+    /// Leaves the control program (the robot stops) and waits until it has. Dropping a
+    /// `RobotControl` without it sends the exit command too (without waiting), so a run ends
+    /// with the program's exit rather than a watchdog stop.
     pub fn stop_script(&mut self) -> Result<()> {
+        self.exited = true;
         self.send_command(CMD_EXIT, [0.0; 6], 0.0, &ServoParams::default())?;
         for _ in 0..1000 {
             let s = self.raw_state()?;
@@ -376,6 +401,18 @@ impl RobotControl {
 
     fn idle_exit(&mut self) -> Result<()> {
         self.send_command(CMD_EXIT, [0.0; 6], 0.0, &ServoParams::default())
+    }
+}
+
+impl Drop for RobotControl {
+    fn drop(&mut self) {
+        let running = self
+            .last
+            .and_then(|s| s.runtime_state)
+            .is_some_and(|r| r == crate::sim_consts::PLAYING);
+        if !self.exited && running {
+            let _ = self.send_command(CMD_EXIT, [0.0; 6], 0.0, &ServoParams::default());
+        }
     }
 }
 

@@ -5,26 +5,14 @@ use std::net::TcpStream;
 use std::sync::Arc;
 use std::time::Duration;
 
-use super::robot::{mode, runtime, Program};
+use super::modes::{mode_name, safety_name};
+use super::robot::{runtime, Program};
 use super::Shared;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
 
 /// PolyScope version line the simulator reports.
 pub(crate) const POLYSCOPE_VERSION: &str = "URSoftware 5.21.0.1215 (Dec 01 2024)";
-
-fn mode_name(m: i32) -> &'static str {
-    match m {
-        -1 => "NO_CONTROLLER",
-        0 => "DISCONNECTED",
-        1 => "CONFIRM_SAFETY",
-        2 => "BOOTING",
-        3 => "POWER_OFF",
-        4 => "POWER_ON",
-        5 => "IDLE",
-        6 => "BACKDRIVE",
-        7 => "RUNNING",
-        _ => "UPDATING_FIRMWARE",
-    }
-}
 
 fn state_name(s: u32) -> &'static str {
     match s {
@@ -37,46 +25,69 @@ fn state_name(s: u32) -> &'static str {
     }
 }
 
-/// The reply to one command line; `None` closes the connection after `quit`.
+/// Commands a pendant in local control refuses (queries stay allowed).
+fn needs_remote(cmd: &str) -> bool {
+    matches!(
+        cmd,
+        "power on"
+            | "power off"
+            | "brake release"
+            | "play"
+            | "stop"
+            | "pause"
+            | "shutdown"
+            | "unlock protective stop"
+            | "close safety popup"
+            | "restart safety"
+    ) || cmd.starts_with("load ")
+}
+
+/// The reply to one command line, and whether to close the connection (`quit`) and whether the
+/// controller shuts down (`shutdown`).
 pub(crate) fn reply(shared: &Shared, line: &str) -> (String, bool) {
     let cmd = line.trim();
+    let now = Instant::now();
     let mut r = shared.robot();
+    r.advance_modes(now);
     let name = r.loaded.clone().unwrap_or_else(|| "<unnamed>".into());
+    if needs_remote(cmd) && !r.modes.config.remote_control {
+        return (
+            format!("Failed to execute: {cmd} (the robot is in local control)"),
+            false,
+        );
+    }
     let out = match cmd {
         "power on" => {
-            if r.s.robot_mode == mode::POWER_OFF {
-                r.s.robot_mode = mode::IDLE;
-            }
+            r.power_on(now);
             "Powering on".to_owned()
         }
         "power off" => {
-            r.stop_program();
-            r.s.robot_mode = mode::POWER_OFF;
+            r.power_off();
             "Powering off".to_owned()
         }
+        "shutdown" => {
+            r.power_off();
+            shared.stop.store(true, Ordering::Relaxed);
+            "Shutting down".to_owned()
+        }
         "brake release" => {
-            if r.s.robot_mode >= mode::IDLE {
-                r.s.robot_mode = mode::RUNNING;
-            }
+            r.brake_release(now);
             "Brake releasing".to_owned()
         }
         "play" => {
-            if r.loaded.is_none() {
+            if r.loaded.is_none() || r.program_gate(true).is_err() {
                 "Failed to execute: play".to_owned()
-            } else if r.s.robot_mode != mode::RUNNING {
-                "Failed to execute: play (robot is not running)".to_owned()
             } else {
                 r.start_program(Program::Loaded);
                 "Starting program".to_owned()
             }
         }
         "stop" => {
-            if r.s.runtime_state == runtime::STOPPED {
-                "Failed to execute: stop".to_owned()
-            } else {
+            // PolyScope answers "Stopped" whether or not a program was running.
+            if r.s.runtime_state != runtime::STOPPED {
                 r.stop_program();
-                "Stopped".to_owned()
             }
+            "Stopped".to_owned()
         }
         "pause" => {
             if r.s.runtime_state == runtime::PLAYING {
@@ -87,20 +98,26 @@ pub(crate) fn reply(shared: &Shared, line: &str) -> (String, bool) {
             }
         }
         "robotmode" => format!("Robotmode: {}", mode_name(r.s.robot_mode)),
-        "safetystatus" => "Safetystatus: NORMAL".to_owned(),
-        "safetymode" => "Safetymode: NORMAL".to_owned(),
+        "safetystatus" => format!("Safetystatus: {}", safety_name(r.s.safety_mode)),
+        "safetymode" => format!("Safetymode: {}", safety_name(r.s.safety_mode)),
         "programState" => format!("{} {}", state_name(r.s.runtime_state), name),
         "running" => format!("Program running: {}", r.s.runtime_state == runtime::PLAYING),
         "PolyscopeVersion" => POLYSCOPE_VERSION.to_owned(),
         "get serial number" => "20215300001".to_owned(),
         "get robot model" => "UR5".to_owned(),
-        "is in remote control" => "true".to_owned(),
+        "is in remote control" => r.modes.config.remote_control.to_string(),
         "get loaded program" => match &r.loaded {
             Some(p) => format!("Loaded program: {p}"),
             None => "No program loaded".to_owned(),
         },
-        "unlock protective stop" => "Protective stop releasing".to_owned(),
-        "close safety popup" => "closing safety popup".to_owned(),
+        "unlock protective stop" => match r.unlock_protective_stop(now) {
+            Ok(()) => "Protective stop releasing".to_owned(),
+            Err(why) => why.to_owned(),
+        },
+        "close safety popup" => {
+            r.modes.popup = None;
+            "closing safety popup".to_owned()
+        }
         "close popup" => "closing popup".to_owned(),
         "restart safety" => "Restarting safety".to_owned(),
         "quit" => return ("Disconnected".to_owned(), true),
@@ -111,6 +128,7 @@ pub(crate) fn reply(shared: &Shared, line: &str) -> (String, bool) {
         }
         c => format!("could not understand: '{c}'"),
     };
+    shared.refresh_latest(&r.s);
     (out, false)
 }
 

@@ -12,6 +12,7 @@
 //! register protocols.
 
 mod dashboard;
+mod modes;
 mod robot;
 mod rtde;
 mod script;
@@ -23,6 +24,7 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+pub use modes::{joint, safety};
 pub use robot::{
     check_received, mode, runtime, ReceivedTarget, SimCounters, Snapshot, TargetCommand, DT_S,
 };
@@ -53,6 +55,20 @@ pub struct SimConfig {
     pub limits: JointLimits,
     /// Controller version reported by `v`.
     pub controller_version: ControllerVersion,
+    /// Start powered with the brakes released (robot_mode RUNNING), the state a demo or a test
+    /// wants; `false` boots as a UR5e does: POWER_OFF with the brakes engaged, so a program runs
+    /// only after dashboard `power on` and `brake release` (or the pendant).
+    pub ready: bool,
+    /// The pendant's remote-control switch: `false` (local control) refuses dashboard commands
+    /// that act on the robot and programs sent to the script port; `is in remote control`
+    /// answers it.
+    pub remote_control: bool,
+    /// `power on` → IDLE after this (robot_mode POWER_ON meanwhile).
+    pub power_on_delay: Duration,
+    /// `brake release` → RUNNING after this.
+    pub brake_release_delay: Duration,
+    /// `unlock protective stop` is refused until this long after the stop (5 s on a UR5e).
+    pub unlock_delay: Duration,
     /// How many received motion commands [`SimHandle::received_targets`] keeps (the oldest
     /// are dropped beyond it and counted in [`SimCounters::targets_dropped`]; 0 keeps none).
     pub target_log_capacity: usize,
@@ -76,11 +92,25 @@ impl Default for SimConfig {
                 build: 1215,
             },
             target_log_capacity: 1 << 20,
+            ready: true,
+            remote_control: true,
+            power_on_delay: Duration::from_millis(2500),
+            brake_release_delay: Duration::from_millis(1500),
+            unlock_delay: Duration::from_secs(5),
         }
     }
 }
 
 impl SimConfig {
+    /// A UR5e as it boots: POWER_OFF with the brakes engaged ([`SimConfig::ready`] `false`),
+    /// on the standard ports; the default of the `ur-rtde-sim` binary.
+    pub fn strict() -> SimConfig {
+        SimConfig {
+            ready: false,
+            ..SimConfig::default()
+        }
+    }
+
     /// The defaults with every port 0 (free ports), for tests that run in parallel.
     pub fn ephemeral() -> SimConfig {
         SimConfig {
@@ -175,6 +205,13 @@ impl Shared {
             .unwrap_or_else(|p| p.into_inner())
             .push(sub.clone());
         sub
+    }
+
+    /// Makes `snap` the state new subscribers and [`SimHandle::snapshot`] see, without
+    /// streaming it (a dashboard or script-port change between cycles, which a lockstep clock
+    /// would otherwise show only after the next input).
+    pub fn refresh_latest(&self, snap: &Snapshot) {
+        *self.latest.lock().unwrap_or_else(|p| p.into_inner()) = Arc::new(snap.clone());
     }
 
     fn publish(&self, snap: Snapshot) {
@@ -276,7 +313,19 @@ impl Simulator {
                 .map_err(|e| Error::io("local address", e, Duration::ZERO))
         };
         let (rtde, dashboard, script) = (addr(&rtde_l)?, addr(&dash_l)?, addr(&script_l)?);
-        let robot = Robot::new(config.initial_q, config.limits, config.target_log_capacity);
+        let mut robot = Robot::new(
+            config.initial_q,
+            config.limits,
+            config.target_log_capacity,
+            modes::ModeConfig {
+                ready: config.ready,
+                remote_control: config.remote_control,
+                power_on: config.power_on_delay,
+                brake_release: config.brake_release_delay,
+                unlock_after: config.unlock_delay,
+            },
+        );
+        robot.exact_delivery = config.lockstep;
         let first = Arc::new(robot.s.clone());
         let shared = Arc::new(Shared {
             robot: Mutex::new(robot),
@@ -353,8 +402,9 @@ fn clock(shared: Arc<Shared>) {
         }
         let snap = {
             let mut r = shared.robot();
+            let now = Instant::now();
             for _ in 0..due {
-                r.tick();
+                r.tick(now);
             }
             if due > 1 {
                 r.counters.skipped_cycles += due - 1;

@@ -10,6 +10,9 @@ use crate::kinematics::{
 };
 use crate::protocol::{FieldType, Register, Value};
 use std::collections::VecDeque;
+use std::time::Instant;
+
+use super::modes::{joint, safety, ModeConfig, Modes};
 
 /// One controller cycle (500 Hz).
 pub const DT_S: f64 = 0.002;
@@ -28,6 +31,8 @@ pub mod runtime {
 pub mod mode {
     /// POWER_OFF.
     pub const POWER_OFF: i32 = 3;
+    /// POWER_ON (powering on).
+    pub const POWER_ON: i32 = 4;
     /// IDLE (powered, brakes on).
     pub const IDLE: i32 = 5;
     /// RUNNING.
@@ -116,6 +121,8 @@ pub struct Snapshot {
     pub robot_mode: i32,
     /// safety_mode.
     pub safety_mode: i32,
+    /// joint_mode (the same for every joint).
+    pub joint_mode: i32,
     /// runtime_state.
     pub runtime_state: u32,
     /// Input int registers.
@@ -163,6 +170,7 @@ pub(crate) enum Source {
     Elbow,
     RobotMode,
     SafetyMode,
+    JointMode,
     RuntimeState,
     RobotStatusBits,
     SafetyStatusBits,
@@ -222,7 +230,7 @@ impl Source {
             "output_bit_registers0_to_31" => OutBits(0),
             "output_bit_registers32_to_63" => OutBits(32),
             "tool_mode" => ToolOut,
-            "joint_mode" => Const(Value::Vector6Int32([253; 6])),
+            "joint_mode" => JointMode,
             "joint_temperatures" => Const(Value::Vector6d([32.5; 6])),
             "actual_joint_voltage" => Const(Value::Vector6d([47.8; 6])),
             "actual_main_voltage" => Const(Value::Double(48.1)),
@@ -252,13 +260,14 @@ impl Source {
             Elbow => Value::Vector3d(s.elbow),
             RobotMode => Value::Int32(s.robot_mode),
             SafetyMode => Value::Int32(s.safety_mode),
+            JointMode => Value::Vector6Int32([s.joint_mode; 6]),
             RuntimeState => Value::Uint32(s.runtime_state),
             RobotStatusBits => {
-                let power = u32::from(s.robot_mode >= mode::IDLE);
+                let power = u32::from(s.robot_mode >= mode::POWER_ON);
                 let running = u32::from(s.runtime_state == runtime::PLAYING);
                 Value::Uint32(power | (running << 1))
             }
-            SafetyStatusBits => Value::Uint32(u32::from(s.safety_mode == 1)),
+            SafetyStatusBits => Value::Uint32(Robot::safety_status_bits(s.safety_mode)),
             ControlStep => Value::Uint64(s.tick),
             SpeedFraction => Value::Double(s.speed_fraction),
             DigitalOut => Value::Uint64(u64::from(s.digital_out) | (u64::from(s.config_out) << 8)),
@@ -425,6 +434,10 @@ pub struct SimCounters {
     pub skipped_cycles: u64,
     /// Received commands dropped from the front of the full target log.
     pub targets_dropped: u64,
+    /// Protective stops.
+    pub protective_stops: u64,
+    /// Programs refused (robot not RUNNING, safety not NORMAL, local control).
+    pub programs_refused: u64,
 }
 
 pub(crate) struct Robot {
@@ -442,6 +455,18 @@ pub(crate) struct Robot {
     pub target_log_capacity: usize,
     /// An input package arrived since the last cycle.
     pub fresh_input: bool,
+    /// Input packages since the last cycle (several when a real-time client's packages
+    /// bunch up between two cycles).
+    pub inputs_since_tick: u32,
+    /// The clock advances one cycle per input (lockstep): delivery is exact, so the
+    /// controller's servo check includes the acceleration; in real time it checks position
+    /// and speed only, since delivery jitter would fake accelerations a controller smooths.
+    pub exact_delivery: bool,
+    /// Power, brakes, remote control, safety.
+    pub modes: Modes,
+    /// The servo stream the controller checks (position, speed, acceleration), and the cycle
+    /// of its last target.
+    pub servo_check: Option<(TargetMonitor, u64)>,
 }
 
 fn sign(x: f64) -> f64 {
@@ -464,7 +489,17 @@ fn approach_speed(e: f64, a: f64, vcap: f64, t_s: f64) -> f64 {
 }
 
 impl Robot {
-    pub fn new(q: Joints, limits: JointLimits, target_log_capacity: usize) -> Robot {
+    pub fn new(
+        q: Joints,
+        limits: JointLimits,
+        target_log_capacity: usize,
+        modes: ModeConfig,
+    ) -> Robot {
+        let (robot_mode, joint_mode) = if modes.ready {
+            (mode::RUNNING, joint::RUNNING)
+        } else {
+            (mode::POWER_OFF, joint::POWER_OFF)
+        };
         let mut r = Robot {
             s: Snapshot {
                 tick: 0,
@@ -475,8 +510,9 @@ impl Robot {
                 tcp_pose: [0.0; 6],
                 tcp_speed: [0.0; 6],
                 elbow: [0.0; 3],
-                robot_mode: mode::RUNNING,
-                safety_mode: 1,
+                robot_mode,
+                safety_mode: safety::NORMAL,
+                joint_mode,
                 runtime_state: runtime::STOPPED,
                 in_int: [0; 48],
                 in_double: [0.0; 48],
@@ -501,6 +537,10 @@ impl Robot {
             targets: VecDeque::new(),
             target_log_capacity,
             fresh_input: false,
+            inputs_since_tick: 0,
+            exact_delivery: false,
+            modes: Modes::new(modes),
+            servo_check: None,
         };
         r.update_cartesian(0.0);
         r
@@ -521,6 +561,63 @@ impl Robot {
         self.s.tcp_pose = pose;
         let e = frames[2];
         self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
+    }
+
+    /// Adds a line to the controller log.
+    pub fn log(&mut self, line: String) {
+        self.messages.push(line);
+    }
+
+    /// The controller's own check of a servo target: position, and the speed and acceleration
+    /// it implies after the previous one (over the longer of its `t` and the cycles since);
+    /// a violation is a protective stop. `true` when the target may be executed.
+    fn servo_allowed(&mut self, q: &Joints, t_s: f64, now: Instant) -> bool {
+        let tick = self.s.tick;
+        let t_s = finite_or(t_s, DT_S);
+        // The time the target's motion is spread over: its own t for each package read, or
+        // the cycles since the last target, whichever is longer.
+        let packages = f64::from(self.inputs_since_tick.max(1));
+        let (mut monitor, dt) = match self.servo_check.take() {
+            Some((m, last)) => {
+                let elapsed = tick.saturating_sub(last).max(1) as f64 * DT_S;
+                (m, elapsed.max(packages * t_s))
+            }
+            None => (
+                TargetMonitor::following(self.limits, self.s.q, self.s.qd),
+                packages * t_s,
+            ),
+        };
+        if !self.exact_delivery {
+            let mut speed_only = self.limits;
+            speed_only.acc_max = [f64::INFINITY; 6];
+            monitor = monitor.with_limits(speed_only);
+        }
+        match monitor.push(q, dt) {
+            Ok(Feasibility::Feasible) => {
+                self.servo_check = Some((monitor, tick));
+                true
+            }
+            Ok(Feasibility::Infeasible(v)) => {
+                self.protective_stop(now, format!("servoj target: {v}"));
+                false
+            }
+            Err(e) => {
+                self.protective_stop(now, format!("servoj target: {e}"));
+                false
+            }
+        }
+    }
+
+    /// The controller's check of a speedj command: joint speeds within the limits.
+    fn speed_allowed(&mut self, qd: &Joints, now: Instant) -> bool {
+        self.servo_check = None;
+        match self.limits.check_velocity("speedj", qd) {
+            Ok(()) => true,
+            Err(e) => {
+                self.protective_stop(now, e.to_string());
+                false
+            }
+        }
     }
 
     /// Logs a command the program read.
@@ -583,6 +680,7 @@ impl Robot {
     pub fn start_program(&mut self, program: Program) {
         self.stop_motion(self.limits.acc_max[0]);
         self.watchdog = None;
+        self.servo_check = None;
         self.counters.programs_started += 1;
         match &program {
             Program::UrRtde { offset, .. } => self.s.out_int[*offset] = 1,
@@ -658,11 +756,21 @@ impl Robot {
     }
 
     /// One cycle: program step, watchdog, motion, bookkeeping.
-    pub fn tick(&mut self) {
-        self.program_step();
+    pub fn tick(&mut self, now: Instant) {
+        self.advance_modes(now);
+        self.program_step(now);
         self.fresh_input = false;
+        self.inputs_since_tick = 0;
         self.watchdog_step();
-        self.integrate();
+        if self.brakes_engaged() {
+            self.motion = Motion::Idle;
+            self.s.qd = [0.0; 6];
+            self.s.qdd = [0.0; 6];
+            self.s.target_q = self.s.q;
+            self.update_cartesian(DT_S);
+        } else {
+            self.integrate(now);
+        }
         self.program_done_step();
         self.s.tick += 1;
     }
@@ -689,19 +797,19 @@ impl Robot {
         }
     }
 
-    fn program_step(&mut self) {
+    fn program_step(&mut self, now: Instant) {
         match self.program.clone() {
             Program::UrRtde {
                 offset,
                 executing,
                 waiting_done,
-            } => self.ur_rtde_step(offset, executing, waiting_done),
-            Program::Copaint => self.copaint_step(),
+            } => self.ur_rtde_step(offset, executing, waiting_done, now),
+            Program::Copaint => self.copaint_step(now),
             Program::None | Program::Loaded => {}
         }
     }
 
-    fn copaint_step(&mut self) {
+    fn copaint_step(&mut self, now: Instant) {
         use ours::*;
         let cmd = self.s.in_int[REG_CMD];
         let a = self.s.in_double[REG_ACC];
@@ -717,15 +825,24 @@ impl Robot {
                 _ => {}
             }
         }
+        if self.fresh_input && cmd != CMD_SERVOJ {
+            self.servo_check = None;
+        }
         match cmd {
             CMD_SERVOJ => {
-                if let Some(target) = self.safe_target(self.q_regs(REG_Q)) {
-                    let t_s = self.s.in_double[REG_TIME];
+                let (target, t_s) = (self.q_regs(REG_Q), self.s.in_double[REG_TIME]);
+                if self.fresh_input && !self.servo_allowed(&target, t_s, now) {
+                    return;
+                }
+                if let Some(target) = self.safe_target(target) {
                     self.servo_to(target, t_s);
                 }
             }
             CMD_SPEEDJ => {
                 let qd = self.q_regs(REG_Q);
+                if self.fresh_input && !self.speed_allowed(&qd, now) {
+                    return;
+                }
                 if qd.iter().all(|x| x.is_finite()) {
                     self.motion = Motion::Speed {
                         qd,
@@ -747,7 +864,7 @@ impl Robot {
         self.s.out_int[REG_STATUS] = 1;
     }
 
-    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool) {
+    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool, now: Instant) {
         const RT: [i32; 16] = [24, 11, 9, 10, 6, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71];
         let cmd = self.s.in_int[off];
         let d = |r: &Robot, i: usize| r.s.in_double[off + i];
@@ -766,6 +883,19 @@ impl Robot {
                         a: d(self, 6),
                     }),
                     _ => {}
+                }
+            }
+            if self.fresh_input && cmd != 11 {
+                self.servo_check = None;
+            }
+            if self.fresh_input {
+                let allowed = match cmd {
+                    11 => self.servo_allowed(&q6(self), d(self, 8), now),
+                    9 => self.speed_allowed(&q6(self), now),
+                    _ => true,
+                };
+                if !allowed {
+                    return;
                 }
             }
             match cmd {
@@ -854,6 +984,11 @@ impl Robot {
                         });
                     }
                 }
+                31 => {
+                    // triggerProtectiveStop: the script's protective_stop().
+                    self.protective_stop(now, "protective_stop() called by the program".into());
+                    return;
+                }
                 255 => {
                     self.stop_program();
                     return;
@@ -892,7 +1027,7 @@ impl Robot {
         }
     }
 
-    fn integrate(&mut self) {
+    fn integrate(&mut self, now: Instant) {
         let vmax = self.limits.vel_max;
         let amax = self.limits.acc_max;
         let old_qd = self.s.qd;
@@ -954,6 +1089,10 @@ impl Robot {
             if q < self.limits.pos_min[j] || q > self.limits.pos_max[j] {
                 q = q.clamp(self.limits.pos_min[j], self.limits.pos_max[j]);
                 v = 0.0;
+                self.protective_stop(
+                    now,
+                    format!("joint {j} reached its position limit {q:.4} rad"),
+                );
             }
             self.s.qdd[j] = (v - old_qd[j]) / DT_S;
             self.s.qd[j] = v;

@@ -330,6 +330,7 @@ impl Conn {
         }
         {
             let mut r = self.shared.robot();
+            r.inputs_since_tick = r.inputs_since_tick.saturating_add(1);
             let mut off = 0;
             for (n, t) in setup.names.iter().zip(&setup.types) {
                 if let Some(v) = payload.get(off..).and_then(|b| Value::decode(*t, b)) {

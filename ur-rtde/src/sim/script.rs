@@ -41,6 +41,17 @@ pub(crate) fn recognise(text: &str) -> Option<(Program, Option<f64>)> {
 
 fn run(shared: &Shared, text: &str) {
     let mut r = shared.robot();
+    start(&mut r, text);
+    shared.refresh_latest(&r.s);
+}
+
+fn start(r: &mut super::robot::Robot, text: &str) {
+    r.advance_modes(std::time::Instant::now());
+    if let Err(why) = r.program_gate(true) {
+        r.counters.programs_refused += 1;
+        r.log(format!("script port: program not started: {why}"));
+        return;
+    }
     match recognise(text) {
         Some((program, watchdog)) => {
             r.start_program(program);
