@@ -14,6 +14,9 @@ use crate::protocol::{
 /// [`protocol`](crate::protocol), where they are read in place.
 pub use crate::protocol::{RobotState, State};
 
+/// Text messages a client keeps until [`RtdeClient::take_messages`] (a ring: the oldest go).
+pub const MAX_TEXT_MESSAGES: usize = 256;
+
 /// Client settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClientConfig {
@@ -74,6 +77,7 @@ pub struct RtdeClient {
     session: ClientSession,
     buf: Vec<u8>,
     texts: VecDeque<TextMessage>,
+    texts_dropped: u64,
     data: VecDeque<State>,
     replies: VecDeque<Event>,
     inputs: Vec<InputRecipe>,
@@ -118,6 +122,7 @@ impl RtdeClient {
             session: ClientSession::new(),
             buf: vec![0; 65536],
             texts: VecDeque::new(),
+            texts_dropped: 0,
             data: VecDeque::new(),
             replies: VecDeque::new(),
             inputs: Vec::new(),
@@ -231,7 +236,13 @@ impl RtdeClient {
         let mut keep = VecDeque::new();
         while let Some(ev) = self.session.poll_event() {
             match ev {
-                Event::Text(m) => self.texts.push_back(m),
+                Event::Text(m) => {
+                    if self.texts.len() >= MAX_TEXT_MESSAGES {
+                        self.texts.pop_front();
+                        self.texts_dropped += 1;
+                    }
+                    self.texts.push_back(m)
+                }
                 Event::Data(v) => self.data.push_back(v),
                 other => keep.push_back(other),
             }
@@ -386,9 +397,17 @@ impl RtdeClient {
         self.flush()
     }
 
-    /// Text messages received so far (they can arrive at any time).
+    /// Text messages received since the last call (they can arrive at any time; the newest
+    /// [`MAX_TEXT_MESSAGES`] are kept, older ones are counted in
+    /// [`dropped_messages`](Self::dropped_messages)).
     pub fn take_messages(&mut self) -> Vec<TextMessage> {
         self.texts.drain(..).collect()
+    }
+
+    /// Text messages dropped because [`take_messages`](Self::take_messages) was not called
+    /// often enough.
+    pub fn dropped_messages(&self) -> u64 {
+        self.texts_dropped
     }
 
     /// Opens a new connection and repeats the handshake, the recipes (same order, so the

@@ -2,9 +2,12 @@
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::{TcpStream, ToSocketAddrs};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
+
+/// The longest reply line a [`DashboardClient`] accepts (PolyScope's are under 200 bytes).
+pub const MAX_REPLY_LINE: usize = 4096;
 
 /// `robotmode` values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -196,21 +199,52 @@ impl DashboardClient {
         Ok(d)
     }
 
+    /// One reply line, bounded in length ([`MAX_REPLY_LINE`] bytes) and in time (the whole
+    /// line within the timeout, however slowly the bytes trickle in).
     fn read_line(&mut self, what: &str) -> Result<String> {
-        let mut line = String::new();
-        let n = self.reader.read_line(&mut line).map_err(|e| {
-            Error::io(
-                format!("{}: reply to {what}", self.context),
-                e,
-                self.timeout,
-            )
-        })?;
-        if n == 0 {
-            return Err(Error::Closed {
-                context: format!("{}: waiting for the reply to {what}", self.context),
-            });
+        let deadline = Instant::now() + self.timeout;
+        let ctx = || format!("{}: reply to {what}", self.context);
+        let mut line: Vec<u8> = Vec::new();
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                return Err(Error::Timeout {
+                    waiting_for: ctx(),
+                    timeout_s: self.timeout.as_secs_f64(),
+                });
+            }
+            self.reader
+                .get_ref()
+                .set_read_timeout(Some((deadline - now).max(Duration::from_millis(1))))
+                .map_err(|e| Error::io(ctx(), e, self.timeout))?;
+            let buf = match self.reader.fill_buf() {
+                Ok(b) => b,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(Error::io(ctx(), e, self.timeout)),
+            };
+            if buf.is_empty() {
+                return Err(Error::Closed {
+                    context: format!("{}: waiting for the reply to {what}", self.context),
+                });
+            }
+            let (chunk, done) = match buf.iter().position(|&b| b == b'\n') {
+                Some(i) => (&buf[..=i], true),
+                None => (buf, false),
+            };
+            if line.len() + chunk.len() > MAX_REPLY_LINE {
+                return Err(Error::Dashboard {
+                    command: what.to_owned(),
+                    reply: format!("a reply line longer than {MAX_REPLY_LINE} bytes"),
+                });
+            }
+            line.extend_from_slice(chunk);
+            let used = chunk.len();
+            self.reader.consume(used);
+            if done {
+                let text = String::from_utf8_lossy(&line);
+                return Ok(text.trim_end_matches(['\r', '\n']).to_owned());
+            }
         }
-        Ok(line.trim_end_matches(['\r', '\n']).to_owned())
     }
 
     /// Sends one command line and returns the reply line.

@@ -670,3 +670,94 @@ fn received_targets_are_logged_and_checked_against_the_limits() {
         s.log()
     );
 }
+
+/// A hostile dashboard server: an endless line is refused at `MAX_REPLY_LINE` bytes, and a
+/// line trickling in at one byte per 50 ms times out after the client's timeout instead of
+/// hanging.
+#[test]
+fn dashboard_replies_are_bounded_in_length_and_time() {
+    use std::net::TcpListener;
+    use ur_rtde::dashboard::MAX_REPLY_LINE;
+    let serve = |trickle: bool| {
+        let l = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = l.local_addr().unwrap().port();
+        std::thread::spawn(move || {
+            let (mut s, _) = l.accept().unwrap();
+            let _ = s.write_all(b"Connected: Universal Robots Dashboard Server\n");
+            let mut cmd = [0u8; 64];
+            let _ = s.read(&mut cmd);
+            if trickle {
+                for _ in 0..100 {
+                    if s.write_all(b"R").is_err() {
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            } else {
+                let chunk = vec![b'x'; 65536];
+                for _ in 0..64 {
+                    if s.write_all(&chunk).is_err() {
+                        return;
+                    }
+                }
+            }
+        });
+        port
+    };
+    let port = serve(false);
+    let mut d = DashboardClient::connect("127.0.0.1", port, Duration::from_secs(2)).unwrap();
+    match d.command("robotmode") {
+        Err(Error::Dashboard { reply, .. }) => {
+            assert!(reply.contains(&MAX_REPLY_LINE.to_string()), "{reply}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let port = serve(true);
+    let mut d = DashboardClient::connect("127.0.0.1", port, Duration::from_millis(400)).unwrap();
+    // A timeout (the whole line within 400 ms), not the server's close after 5 s of bytes.
+    assert!(matches!(d.command("robotmode"), Err(Error::Timeout { .. })));
+}
+
+/// A server that floods text messages: the client keeps the newest `MAX_TEXT_MESSAGES` and
+/// counts the rest, so its memory stays bounded however long nobody drains them.
+#[test]
+fn text_messages_are_kept_in_a_bounded_ring() {
+    use ur_rtde::client::MAX_TEXT_MESSAGES;
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = l.local_addr().unwrap().port();
+    let flood = 3 * MAX_TEXT_MESSAGES;
+    let h = std::thread::spawn(move || {
+        let (mut s, _) = l.accept().unwrap();
+        let mut buf = [0u8; 64];
+        let _ = s.read(&mut buf); // V
+        let v = Reply::ProtocolVersion { accepted: true };
+        s.write_all(&v.to_bytes(Version::V2).unwrap()).unwrap();
+        let _ = s.read(&mut buf); // v
+        for i in 0..flood {
+            let m = Reply::TextMessage(TextMessage {
+                level: MessageLevel::Info,
+                message: format!("message {i}"),
+                source: "flood".into(),
+            });
+            s.write_all(&m.to_bytes(Version::V2).unwrap()).unwrap();
+        }
+        let cv = Reply::UrcontrolVersion(ControllerVersion {
+            major: 5,
+            minor: 21,
+            bugfix: 0,
+            build: 1,
+        });
+        s.write_all(&cv.to_bytes(Version::V2).unwrap()).unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+    });
+    let mut c = RtdeClient::connect("127.0.0.1", port, ClientConfig::default()).unwrap();
+    let kept = c.take_messages();
+    assert_eq!(kept.len(), MAX_TEXT_MESSAGES);
+    assert_eq!(c.dropped_messages(), (flood - MAX_TEXT_MESSAGES) as u64);
+    assert_eq!(
+        kept.last().unwrap().message,
+        format!("message {}", flood - 1)
+    );
+    assert!(c.take_messages().is_empty());
+    h.join().unwrap();
+}
