@@ -761,3 +761,26 @@ fn text_messages_are_kept_in_a_bounded_ring() {
     assert!(c.take_messages().is_empty());
     h.join().unwrap();
 }
+
+/// The simulator's controller log is a ring: a client that sends 2000 text messages leaves
+/// the newest `MAX_LOG_LINES`, the rest counted.
+#[test]
+fn the_simulator_log_is_bounded() {
+    use ur_rtde::sim::MAX_LOG_LINES;
+    let s = sim(false);
+    let mut c = client(&s);
+    for i in 0..2000 {
+        c.send_text(TextMessage {
+            level: MessageLevel::Info,
+            message: format!("note {i}"),
+            source: "test".into(),
+        })
+        .unwrap();
+    }
+    // The connection handles packages in order: this reply comes after all 2000.
+    c.setup_outputs(&["timestamp"], 500.0).unwrap();
+    let log = s.log();
+    assert_eq!(log.len(), MAX_LOG_LINES);
+    assert_eq!(log.last().unwrap(), "client message [test]: note 1999");
+    assert_eq!(s.counters().log_dropped, (2000 - MAX_LOG_LINES) as u64);
+}

@@ -27,6 +27,7 @@ use std::time::{Duration, Instant};
 pub use modes::{joint, safety};
 pub use robot::{
     check_received, mode, runtime, ReceivedTarget, SimCounters, Snapshot, TargetCommand, DT_S,
+    MAX_LOG_LINES,
 };
 
 use crate::error::{Error, Result};
@@ -476,7 +477,7 @@ impl SimHandle {
 
     /// Messages the simulated controller logged (watchdog, unknown scripts, bad packages).
     pub fn log(&self) -> Vec<String> {
-        self.shared.robot().messages.clone()
+        self.shared.robot().messages.iter().cloned().collect()
     }
 
     /// Blocks until the configured duration has passed (forever without one) or `stop`.

@@ -14,6 +14,9 @@ use std::time::Instant;
 
 use super::modes::{joint, safety, ModeConfig, Modes};
 
+/// Controller log lines the simulator keeps ([`super::SimHandle::log`]; a ring).
+pub const MAX_LOG_LINES: usize = 1024;
+
 /// One controller cycle (500 Hz).
 pub const DT_S: f64 = 0.002;
 
@@ -436,6 +439,8 @@ pub struct SimCounters {
     pub targets_dropped: u64,
     /// Protective stops.
     pub protective_stops: u64,
+    /// Controller log lines dropped from the front of the full log.
+    pub log_dropped: u64,
     /// Programs refused (robot not RUNNING, safety not NORMAL, local control).
     pub programs_refused: u64,
 }
@@ -449,7 +454,7 @@ pub(crate) struct Robot {
     pub owners: HashMap<String, u64>,
     pub counters: SimCounters,
     pub loaded: Option<String>,
-    pub messages: Vec<String>,
+    pub messages: VecDeque<String>,
     /// Every motion command the program read (bounded; oldest dropped).
     pub targets: VecDeque<ReceivedTarget>,
     pub target_log_capacity: usize,
@@ -533,7 +538,7 @@ impl Robot {
             owners: HashMap::new(),
             counters: SimCounters::default(),
             loaded: None,
-            messages: Vec::new(),
+            messages: VecDeque::new(),
             targets: VecDeque::new(),
             target_log_capacity,
             fresh_input: false,
@@ -564,8 +569,14 @@ impl Robot {
     }
 
     /// Adds a line to the controller log.
+    /// The newest [`MAX_LOG_LINES`] are kept; older ones are counted in
+    /// [`SimCounters::log_dropped`].
     pub fn log(&mut self, line: String) {
-        self.messages.push(line);
+        if self.messages.len() >= MAX_LOG_LINES {
+            self.messages.pop_front();
+            self.counters.log_dropped += 1;
+        }
+        self.messages.push_back(line);
     }
 
     /// The controller's own check of a servo target: position, and the speed and acceleration
@@ -783,7 +794,7 @@ impl Robot {
         let period_ticks = (1.0 / (w.min_hz * DT_S)).ceil() as u64;
         if self.s.tick.saturating_sub(w.armed_tick) > period_ticks {
             self.counters.watchdog_trips += 1;
-            self.messages.push(format!(
+            self.log(format!(
                 "RTDE input watchdog: {:?} not updated at {} Hz",
                 w.register, w.min_hz
             ));

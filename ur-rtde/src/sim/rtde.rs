@@ -126,7 +126,7 @@ impl Conn {
                                 "package ignored: "
                             }
                         );
-                        self.shared.robot().messages.push(format!("RTDE: {msg}"));
+                        self.shared.robot().log(format!("RTDE: {msg}"));
                         if !self.text(MessageLevel::Error, &msg) || fatal {
                             return;
                         }
@@ -179,8 +179,7 @@ impl Conn {
             Request::TextMessage(m) => {
                 self.shared
                     .robot()
-                    .messages
-                    .push(format!("client message [{}]: {}", m.source, m.message));
+                    .log(format!("client message [{}]: {}", m.source, m.message));
                 true
             }
             Request::SetupOutputs {

@@ -73,7 +73,7 @@ fn start(r: &mut super::robot::Robot, text: &str) {
                 .chars()
                 .take(60)
                 .collect::<String>();
-            r.messages.push(format!(
+            r.log(format!(
                 "script port: not a recognised program ({first:?}); ignored"
             ));
         }
