@@ -452,7 +452,9 @@ fn rejection(ev: Event) -> Error {
             let _ = in_use;
             Error::NotFound { fields: not_found }
         }
-        Event::SetupRejected { in_use, .. } => Error::InUse { fields: in_use },
+        Event::SetupRejected { in_use, .. } if !in_use.is_empty() => {
+            Error::InUse { fields: in_use }
+        }
         _ => Error::Refused { request: "setup" },
     }
 }

@@ -354,3 +354,44 @@ fn session_surfaces_text_messages_during_setup_and_names_rejected_fields() {
     .unwrap();
     assert!(s.setup_outputs(&["timestamp"], 500.0).is_err());
 }
+
+/// A v2 setup reply with recipe id 0 is a refusal even when every field exists (a frequency
+/// the controller does not accept); an input reply with id 0 too.
+#[test]
+fn recipe_id_zero_is_a_refusal() {
+    let mut s = ClientSession::new();
+    s.request_protocol_version(Version::V2).unwrap();
+    s.handle_bytes(
+        &Reply::ProtocolVersion { accepted: true }
+            .to_bytes(Version::V2)
+            .unwrap(),
+    )
+    .unwrap();
+    s.setup_outputs(&["timestamp"], 500.0).unwrap();
+    let reply = Reply::SetupOutputs {
+        recipe_id: Some(0),
+        types: vec![SetupType::Type(FieldType::Double)],
+    };
+    s.handle_bytes(&reply.to_bytes(Version::V2).unwrap())
+        .unwrap();
+    s.setup_inputs(&["input_int_register_30"]).unwrap();
+    let reply = Reply::SetupInputs {
+        recipe_id: 0,
+        types: vec![SetupType::Type(FieldType::Int32)],
+    };
+    s.handle_bytes(&reply.to_bytes(Version::V2).unwrap())
+        .unwrap();
+    let events: Vec<Event> = std::iter::from_fn(|| s.poll_event()).collect();
+    let refusals: Vec<&str> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::SetupRejected {
+                request,
+                not_found,
+                in_use,
+            } if not_found.is_empty() && in_use.is_empty() => Some(*request),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(refusals, ["outputs", "inputs"], "{events:?}");
+}

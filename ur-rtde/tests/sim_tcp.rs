@@ -200,6 +200,20 @@ fn raw_connect(s: &SimHandle) -> TcpStream {
     t
 }
 
+/// A raw connection that has asked for protocol `version`, and the reply.
+fn raw_hello(s: &SimHandle, version: u16) -> (TcpStream, FrameBuffer, Reply) {
+    let mut t = raw_connect(s);
+    let mut fb = FrameBuffer::default();
+    t.write_all(
+        &Request::RequestProtocolVersion(version)
+            .to_bytes(Version::V1)
+            .unwrap(),
+    )
+    .unwrap();
+    let r = read_reply(&mut t, &mut fb, Version::V1);
+    (t, fb, r)
+}
+
 fn read_reply(t: &mut TcpStream, fb: &mut FrameBuffer, v: Version) -> Reply {
     let mut buf = [0u8; 4096];
     loop {
@@ -215,18 +229,8 @@ fn read_reply(t: &mut TcpStream, fb: &mut FrameBuffer, v: Version) -> Reply {
 #[test]
 fn protocol_v1_data_packages_have_no_recipe_id() {
     let s = sim(false);
-    let mut t = raw_connect(&s);
-    let mut fb = FrameBuffer::default();
-    t.write_all(
-        &Request::RequestProtocolVersion(1)
-            .to_bytes(Version::V1)
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(
-        read_reply(&mut t, &mut fb, Version::V1),
-        Reply::ProtocolVersion { accepted: true }
-    );
+    let (mut t, mut fb, r) = raw_hello(&s, 1);
+    assert_eq!(r, Reply::ProtocolVersion { accepted: true });
     let o = Request::SetupOutputs {
         frequency_hz: None,
         names: vec!["timestamp".into()],
@@ -253,18 +257,8 @@ fn protocol_v1_data_packages_have_no_recipe_id() {
         other => panic!("{other:?}"),
     }
     // Version 3 is refused.
-    let mut t2 = raw_connect(&s);
-    let mut fb2 = FrameBuffer::default();
-    t2.write_all(
-        &Request::RequestProtocolVersion(3)
-            .to_bytes(Version::V1)
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(
-        read_reply(&mut t2, &mut fb2, Version::V1),
-        Reply::ProtocolVersion { accepted: false }
-    );
+    let (_t2, _fb2, r) = raw_hello(&s, 3);
+    assert_eq!(r, Reply::ProtocolVersion { accepted: false });
 }
 
 /// Garbage, truncated, oversized and unknown-type packages: a text message, the simulator
@@ -277,18 +271,7 @@ fn malformed_packages_get_text_errors_and_others_keep_streaming() {
     good.start().unwrap();
     let t_before = good.receive().unwrap().f64("timestamp").unwrap();
 
-    let mut t = raw_connect(&s);
-    let mut fb = FrameBuffer::default();
-    t.write_all(
-        &Request::RequestProtocolVersion(2)
-            .to_bytes(Version::V1)
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(
-        read_reply(&mut t, &mut fb, Version::V2),
-        Reply::ProtocolVersion { accepted: true }
-    );
+    let (mut t, mut fb) = raw_v2(&s);
     // Unknown type.
     t.write_all(&[0, 4, b'Z', 1]).unwrap();
     let is_error_text = |r: &Reply, needle: &str| matches!(r, Reply::TextMessage(m) if m.level == MessageLevel::Error && m.message.contains(needle));
@@ -304,6 +287,14 @@ fn malformed_packages_get_text_errors_and_others_keep_streaming() {
     let n = big.len() as u16;
     big[..2].copy_from_slice(&n.to_be_bytes());
     t.write_all(&big).unwrap();
+    // A setup always gets its reply (a failure), then the text says why.
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::SetupInputs {
+            recipe_id: 0,
+            types: vec![SetupType::NotFound]
+        }
+    );
     let r = read_reply(&mut t, &mut fb, Version::V2);
     assert!(is_error_text(&r, "exceeds"), "{r:?}");
     // Data for an unknown input recipe: a warning.
@@ -783,4 +774,96 @@ fn the_simulator_log_is_bounded() {
     assert_eq!(log.len(), MAX_LOG_LINES);
     assert_eq!(log.last().unwrap(), "client message [test]: note 1999");
     assert_eq!(s.counters().log_dropped, (2000 - MAX_LOG_LINES) as u64);
+}
+
+fn raw_v2(s: &SimHandle) -> (TcpStream, FrameBuffer) {
+    let (t, fb, r) = raw_hello(s, 2);
+    assert_eq!(r, Reply::ProtocolVersion { accepted: true });
+    (t, fb)
+}
+
+/// Setup edges: a frequency outside (0, 500] is refused (recipe id 0 and a warning), not
+/// clamped; names are taken as sent, so one with whitespace is NOT_FOUND; our client reports a
+/// recipe id 0 as a refusal.
+#[test]
+fn bad_frequencies_and_names_with_whitespace_are_refused() {
+    let s = sim(false);
+    let (mut t, mut fb) = raw_v2(&s);
+    for f in [1000.0, 0.0, -5.0, f64::NAN] {
+        let o = Request::SetupOutputs {
+            frequency_hz: Some(f),
+            names: vec!["timestamp".into()],
+        };
+        t.write_all(&o.to_bytes(Version::V2).unwrap()).unwrap();
+        match read_reply(&mut t, &mut fb, Version::V2) {
+            Reply::SetupOutputs {
+                recipe_id: Some(0), ..
+            } => {}
+            other => panic!("{f}: {other:?}"),
+        }
+        match read_reply(&mut t, &mut fb, Version::V2) {
+            Reply::TextMessage(m) => assert!(m.message.contains("setup refused"), "{m:?}"),
+            other => panic!("{other:?}"),
+        }
+    }
+    // Our encoder refuses such a name; written by hand, the simulator answers NOT_FOUND.
+    let mut payload = 500.0f64.to_be_bytes().to_vec();
+    payload.extend_from_slice(b"timestamp, actual_q");
+    let mut frame = ((payload.len() + 3) as u16).to_be_bytes().to_vec();
+    frame.push(b'O');
+    frame.extend_from_slice(&payload);
+    t.write_all(&frame).unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::SetupOutputs {
+            recipe_id: Some(0),
+            types: vec![SetupType::Type(FieldType::Double), SetupType::NotFound]
+        }
+    );
+    let mut c = client(&s);
+    assert!(matches!(
+        c.setup_outputs(&["timestamp", "actual_q "], 500.0),
+        Err(Error::Protocol(ProtocolError::InvalidName { .. }))
+    ));
+}
+
+/// Inputs sent before `S` (or after `P`) are ignored with a warning: the registers keep
+/// their value.
+#[test]
+fn inputs_while_not_started_are_ignored() {
+    let s = sim(false);
+    let (mut t, mut fb) = raw_v2(&s);
+    let i = Request::SetupInputs {
+        names: vec!["input_int_register_40".into()],
+    };
+    t.write_all(&i.to_bytes(Version::V2).unwrap()).unwrap();
+    let Reply::SetupInputs { recipe_id, .. } = read_reply(&mut t, &mut fb, Version::V2) else {
+        panic!("no input setup reply")
+    };
+    assert_eq!(recipe_id, 1);
+    let u = Request::DataPackage {
+        recipe_id: 1,
+        payload: 7i32.to_be_bytes().to_vec(),
+    };
+    t.write_all(&u.to_bytes(Version::V2).unwrap()).unwrap();
+    match read_reply(&mut t, &mut fb, Version::V2) {
+        Reply::TextMessage(m) => assert!(m.message.contains("not started"), "{m:?}"),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(s.snapshot().in_int[40], 0);
+    t.write_all(&Request::Start.to_bytes(Version::V2).unwrap())
+        .unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::Start { accepted: true }
+    );
+    t.write_all(&u.to_bytes(Version::V2).unwrap()).unwrap();
+    let t0 = std::time::Instant::now();
+    while s.snapshot().in_int[40] != 7 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "applied once started"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }

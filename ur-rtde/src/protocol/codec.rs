@@ -303,8 +303,8 @@ fn split_names(ptype: u8, bytes: &[u8]) -> Result<Vec<String>, ProtocolError> {
         });
     }
     let s = ascii(ptype, bytes)?;
+    // Names are taken as sent: " actual_q" is not a field (a controller answers NOT_FOUND).
     Ok(s.split(',')
-        .map(str::trim)
         .filter(|n| !n.is_empty())
         .map(str::to_owned)
         .collect())

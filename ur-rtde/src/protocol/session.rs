@@ -332,6 +332,9 @@ impl ClientSession {
                 Reply::SetupOutputs { recipe_id, types },
             ) => match setup_rejection("outputs", &names, &types)? {
                 Some(ev) => ev,
+                // v2: recipe id 0 is a refusal even when every field exists (a frequency
+                // outside (0, 500], a package too large).
+                None if recipe_id == Some(0) => refused("outputs"),
                 None => {
                     let r = OutputRecipe::from_reply(
                         recipe_id.unwrap_or(0),
@@ -347,6 +350,7 @@ impl ClientSession {
             (Pending::Inputs { names }, Reply::SetupInputs { recipe_id, types }) => {
                 match setup_rejection("inputs", &names, &types)? {
                     Some(ev) => ev,
+                    None if recipe_id == 0 => refused("inputs"),
                     None => {
                         let r = InputRecipe::from_reply(recipe_id, &names, &types)
                             .map_err(|_| count_error(&names, &types))?;
@@ -401,6 +405,14 @@ fn count_error(names: &[String], types: &[SetupType]) -> ProtocolError {
         recipe_id: 0,
         expected: names.len(),
         actual: types.len(),
+    }
+}
+
+fn refused(request: &'static str) -> Event {
+    Event::SetupRejected {
+        request,
+        not_found: Vec::new(),
+        in_use: Vec::new(),
     }
 }
 

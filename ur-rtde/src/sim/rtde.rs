@@ -56,6 +56,8 @@ struct Conn {
     inputs: Vec<InputSetup>,
     next_input_id: u8,
     streaming: Option<(Arc<Subscriber>, std::thread::JoinHandle<()>)>,
+    /// Between an accepted `S` and the next `P`: inputs are applied only then.
+    started: bool,
 }
 
 pub(crate) fn serve(stream: TcpStream, shared: Arc<Shared>) {
@@ -76,6 +78,7 @@ pub(crate) fn serve(stream: TcpStream, shared: Arc<Shared>) {
         inputs: Vec::new(),
         next_input_id: 1,
         streaming: None,
+        started: false,
     };
     conn.run(stream);
     conn.stop_streaming();
@@ -108,7 +111,17 @@ impl Conn {
             };
             fb.push(buf.get(..n).unwrap_or_default());
             loop {
-                match fb.next_request(self.version) {
+                // The frame's type is kept so that a malformed setup still gets its reply.
+                let mut setup_type = None;
+                let next = match fb.next_frame() {
+                    Ok(None) => Ok(None),
+                    Ok(Some((t, p))) => {
+                        setup_type = Some(t);
+                        Request::decode_frame(t, p, self.version).map(Some)
+                    }
+                    Err(e) => Err(e),
+                };
+                match next {
                     Ok(None) => break,
                     Ok(Some(req)) => {
                         if !self.handle(req) {
@@ -116,6 +129,11 @@ impl Conn {
                         }
                     }
                     Err(e) => {
+                        // A setup the controller cannot take still gets a failure reply (a
+                        // client waits for it; UR's client fails on a text message instead).
+                        if !self.refuse_setup(setup_type) {
+                            return;
+                        }
                         self.shared.robot().counters.protocol_errors += 1;
                         let fatal = matches!(e, ProtocolError::FrameTooShort { .. });
                         let msg = format!(
@@ -133,6 +151,23 @@ impl Conn {
                     }
                 }
             }
+        }
+    }
+
+    /// The failure reply to a setup request that could not be decoded (names too long, not
+    /// ASCII): recipe id 0 and one NOT_FOUND. `true` unless the write failed.
+    fn refuse_setup(&self, ptype: Option<u8>) -> bool {
+        let types = vec![SetupType::NotFound];
+        match ptype {
+            Some(crate::protocol::ptype::SETUP_OUTPUTS) => self.send(&Reply::SetupOutputs {
+                recipe_id: (self.version == Version::V2).then_some(0),
+                types,
+            }),
+            Some(crate::protocol::ptype::SETUP_INPUTS) => self.send(&Reply::SetupInputs {
+                recipe_id: 0,
+                types,
+            }),
+            _ => true,
         }
     }
 
@@ -193,12 +228,14 @@ impl Conn {
                 if !self.send(&Reply::Start { accepted }) {
                     return false;
                 }
+                self.started |= accepted;
                 if accepted && has_outputs && self.streaming.is_none() {
                     self.start_streaming();
                 }
                 true
             }
             Request::Pause => {
+                self.started = false;
                 self.stop_streaming();
                 self.send(&Reply::Pause { accepted: true })
             }
@@ -211,18 +248,34 @@ impl Conn {
             .iter()
             .map(|n| output_field_type(n).map_or(SetupType::NotFound, SetupType::Type))
             .collect();
-        let valid = !names.is_empty() && types.iter().all(|t| matches!(t, SetupType::Type(_)));
+        let mut valid = !names.is_empty() && types.iter().all(|t| matches!(t, SetupType::Type(_)));
         let mut warn = None;
         let f = match frequency_hz {
             None => 500.0,
             Some(f) if f.is_finite() && f > 0.0 && f <= 500.0 => f,
             Some(f) => {
+                // Refused, not clamped: recipe id 0, the text says why.
                 warn = Some(format!(
-                    "output frequency {f} Hz outside (0, 500]: using 500 Hz"
+                    "output frequency {f} Hz outside (0, 500]: setup refused"
                 ));
+                valid = false;
                 500.0
             }
         };
+        // The data package must fit a frame (u16 length).
+        let payload: usize = types
+            .iter()
+            .map(|t| match t {
+                SetupType::Type(t) => t.size(),
+                _ => 0,
+            })
+            .sum();
+        if payload + 4 > usize::from(u16::MAX) {
+            warn = Some(format!(
+                "a {payload}-byte data package does not fit a frame: setup refused"
+            ));
+            valid = false;
+        }
         let id = if valid { self.next_output_id } else { 0 };
         if valid {
             self.next_output_id = self.next_output_id.checked_add(1).unwrap_or(1);
@@ -309,6 +362,13 @@ impl Conn {
     }
 
     fn inputs_package(&mut self, recipe_id: u8, payload: &[u8]) -> bool {
+        if !self.started {
+            self.shared.robot().counters.protocol_errors += 1;
+            return self.text(
+                MessageLevel::Warning,
+                "data package received while not started (send S first): ignored",
+            );
+        }
         let Some(setup) = self.inputs.iter().find(|s| s.id == recipe_id) else {
             self.shared.robot().counters.protocol_errors += 1;
             return self.text(
