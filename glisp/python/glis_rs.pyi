@@ -47,6 +47,12 @@ class GLISp:
     def iteration(self) -> int:
         """Number of the pending (or next) candidate, 2..=N."""
     @property
+    def phase(self) -> Optional[str]:
+        """"initial" | "active" for the pending candidate (None when nothing is pending)."""
+    @property
+    def recalibrations(self) -> List[Dict[str, Any]]:
+        """The recalibrations of epsilon so far."""
+    @property
     def best(self) -> Optional[npt.NDArray[np.float64]]:
         """theta*, the best tested parameters."""
     @property

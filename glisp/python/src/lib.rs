@@ -59,7 +59,10 @@ fn settings(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Sett
         .map_err(|e| error(format!("settings: {e}")))
 }
 
-fn to_python<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
+fn to_python<'py, T: serde::Serialize + ?Sized>(
+    py: Python<'py>,
+    v: &T,
+) -> PyResult<Bound<'py, PyAny>> {
     let text = serde_json::to_string(v).map_err(|e| error(e.to_string()))?;
     py.import("json")?.call_method1("loads", (text,))
 }
@@ -222,6 +225,25 @@ impl PyGlisp {
             // the first ask draws θ_1 and θ_2
             (n + 1).max(2)
         }
+    }
+
+    /// Where the pending candidate comes from: "initial" (Latin hypercube) or "active"
+    /// (minimiser of the acquisition); None when no query is pending.
+    #[getter]
+    fn phase(&mut self) -> PyResult<Option<&'static str>> {
+        if !self.opt.is_pending() {
+            return Ok(None);
+        }
+        Ok(Some(match self.query()?.phase {
+            glis::Phase::Initial => "initial",
+            glis::Phase::Active => "active",
+        }))
+    }
+
+    /// The recalibrations of ε so far: a list of dicts (as glis records them).
+    #[getter]
+    fn recalibrations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, self.opt.recalibrations())
     }
 
     /// θ*, the best tested parameters (None before the first ask).

@@ -40,8 +40,11 @@ def test_ask_tell_loop_improves_and_records_history():
         assert opt.is_pending and x.shape == (3,)
         if first is None:
             first = opt.incumbent.copy()
+        assert opt.phase == ("initial" if opt.iteration <= 6 else "active")
         opt.tell(pref(paper3, x, opt.incumbent))
-    assert opt.samples.shape == (15, 3)
+    assert opt.samples.shape == (15, 3) and opt.phase is None
+    # N̄ = 6 initial samples, then the recalibrations at the sample counts I
+    assert [r for r in opt.recalibrations] and len(opt.recalibrations) <= 4
     assert len(opt.history) == 14
     assert opt.history[-1]["best"] == opt.best.tolist()
     assert paper3(opt.best) < paper3(first)
