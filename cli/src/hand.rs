@@ -1,50 +1,114 @@
-//! Hand sources: where the painter's hand orientation (and position) comes from during a run.
+//! Hand sources: where the painter's hand orientation (and position) comes from during a run,
+//! behind one trait, [`HandSource`], that the 500 Hz loop of [`crate::cell`] polls.
 //!
-//! `SOURCE` on the command line is one of
+//! `SOURCE` on the command line (`--hand`, every command) is one of
 //! - `csv:FILE`: a hand trace (`t,qx,qy,qz,qw[,x,y,z]`) replayed at its time stamps (the
 //!   latest sample at or before the run time);
-//! - `udp:HOST:PORT`: one JSON object per datagram, `{"t":…, "q":[qx,qy,qz,qw], "p":[x,y,z]}`
-//!   (`p` optional), e.g. from the camera's hand tracker. Malformed datagrams (bad JSON,
-//!   non-finite numbers, quaternions far from unit norm) are counted and dropped; when no valid
-//!   datagram has arrived for longer than the timeout the data is *stale*: the last valid
-//!   orientation is held (so the robot keeps its last goal) and the stale time is reported;
-//! - `virtual`: the virtual operator of `copaint demo` (handled by the runner).
+//! - `udp:HOST:PORT[,from=ADDR]`: one JSON object per datagram, `{"t":…, "q":[qx,qy,qz,qw],
+//!   "p":[x,y,z]}` (`p` optional), e.g. from the camera's hand tracker. Only datagrams from
+//!   one sender count: `ADDR` (`IP` or `IP:PORT`), or else the first sender of a valid
+//!   datagram; the others are counted and dropped. Malformed datagrams (bad JSON, non-finite
+//!   numbers, quaternions off the unit norm by more than [`dmps::quat::UNIT_TOLERANCE`]) and
+//!   readings whose `t` does not increase are counted and dropped; when no valid datagram has
+//!   arrived for longer than the timeout the data is *stale*: the last valid orientation is
+//!   held (so the robot keeps its last goal) and the stale time is reported;
+//! - `virtual`: the virtual operator of `copaint demo` ([`crate::operator`]).
 
-use anyhow::{bail, Context};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use std::net::UdpSocket;
+use crate::error::{Error, Result};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// A parsed `SOURCE` argument.
+///
+/// # Examples
+/// ```
+/// use copaint::hand::HandSpec;
+/// let s: HandSpec = "udp:0.0.0.0:5005,from=10.0.0.7".parse()?;
+/// assert_eq!(s, HandSpec::Udp { bind: "0.0.0.0:5005".into(), from: Some("10.0.0.7".parse()?) });
+/// assert!("tcp:1".parse::<HandSpec>().is_err());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum HandSpec {
     /// `csv:FILE`.
     Csv(PathBuf),
-    /// `udp:HOST:PORT` (the address to bind and listen on).
-    Udp(String),
+    /// `udp:HOST:PORT[,from=ADDR]`.
+    Udp {
+        /// The address to bind and listen on.
+        bind: String,
+        /// The only sender accepted (`None`: the first one).
+        from: Option<SenderFilter>,
+    },
     /// `virtual`.
     Virtual,
 }
 
-impl std::str::FromStr for HandSpec {
-    type Err = anyhow::Error;
+/// Which sender a UDP hand accepts: one address, or one host on any port.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SenderFilter {
+    /// `IP:PORT`.
+    Addr(SocketAddr),
+    /// `IP` (any port).
+    Host(IpAddr),
+}
 
-    fn from_str(s: &str) -> anyhow::Result<Self> {
+impl SenderFilter {
+    fn accepts(&self, a: &SocketAddr) -> bool {
+        match self {
+            SenderFilter::Addr(s) => s == a,
+            SenderFilter::Host(h) => *h == a.ip(),
+        }
+    }
+}
+
+impl std::str::FromStr for SenderFilter {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        if let Ok(a) = s.parse::<SocketAddr>() {
+            return Ok(SenderFilter::Addr(a));
+        }
+        s.parse::<IpAddr>()
+            .map(SenderFilter::Host)
+            .map_err(|_| Error::invalid("--hand from=", s, "expected IP or IP:PORT"))
+    }
+}
+
+impl std::str::FromStr for HandSpec {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = |reason: &str| Error::invalid("--hand", s, reason);
         if let Some(path) = s.strip_prefix("csv:") {
             if path.is_empty() {
-                bail!("hand source `csv:` needs a file, e.g. csv:hand.csv");
+                return Err(bad("`csv:` needs a file, e.g. csv:hand.csv"));
             }
             Ok(HandSpec::Csv(PathBuf::from(path)))
-        } else if let Some(addr) = s.strip_prefix("udp:") {
+        } else if let Some(rest) = s.strip_prefix("udp:") {
+            let (addr, from) = match rest.split_once(',') {
+                None => (rest, None),
+                Some((a, opt)) => {
+                    let f = opt
+                        .strip_prefix("from=")
+                        .ok_or_else(|| bad("the only udp option is from=ADDR"))?;
+                    (a, Some(f.parse()?))
+                }
+            };
             if !addr.contains(':') {
-                bail!("hand source `udp:{addr}` needs HOST:PORT, e.g. udp:0.0.0.0:5005");
+                return Err(bad("`udp:` needs HOST:PORT, e.g. udp:0.0.0.0:5005"));
             }
-            Ok(HandSpec::Udp(addr.to_string()))
+            Ok(HandSpec::Udp {
+                bind: addr.to_string(),
+                from,
+            })
         } else if s == "virtual" {
             Ok(HandSpec::Virtual)
         } else {
-            bail!("unknown hand source `{s}`: expected csv:FILE, udp:HOST:PORT or virtual")
+            Err(bad(
+                "expected csv:FILE, udp:HOST:PORT[,from=ADDR] or virtual",
+            ))
         }
     }
 }
@@ -58,17 +122,102 @@ pub struct HandReading {
     pub pos: Option<Vector3<f64>>,
 }
 
+/// One hand reading as a run received it (what the hand trace files hold).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandTraceSample {
+    /// Time (s) since the run's first reading: the source's own time stamps for a live hand,
+    /// the run time for a replayed trace or the virtual operator.
+    pub t: f64,
+    /// Orientation `[qx, qy, qz, qw]` in the base frame.
+    pub quat: [f64; 4],
+    /// Position `[x, y, z]` (m) in the base frame, when the source has it.
+    pub pos: Option<[f64; 3]>,
+}
+
+impl HandTraceSample {
+    /// The sample of `reading` at `t`.
+    pub fn new(t: f64, r: &HandReading) -> Self {
+        HandTraceSample {
+            t,
+            quat: dmps::quat::to_xyzw(&r.quat),
+            pos: r.pos.map(|p| [p.x, p.y, p.z]),
+        }
+    }
+}
+
+/// The hand trace of a run as a trajectory file (`t,x,y,z,qx,qy,qz,qw`): if any reading has a
+/// position, the readings that have one (the metrics need positions); otherwise every reading,
+/// orientations only.
+pub fn trace_to_trajectory(trace: &[HandTraceSample]) -> crate::trace::Trajectory {
+    let with_pos: Vec<&HandTraceSample> = trace.iter().filter(|s| s.pos.is_some()).collect();
+    if with_pos.is_empty() {
+        return crate::trace::Trajectory {
+            t: trace.iter().map(|s| s.t).collect(),
+            pos: None,
+            quat: Some(trace.iter().map(|s| s.quat).collect()),
+        };
+    }
+    crate::trace::Trajectory {
+        t: with_pos.iter().map(|s| s.t).collect(),
+        pos: Some(with_pos.iter().filter_map(|s| s.pos).collect()),
+        quat: Some(with_pos.iter().map(|s| s.quat).collect()),
+    }
+}
+
 /// Counters of a live source, reported after a run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HandStats {
-    /// Valid readings received.
+    /// Valid readings received (each one is in the run's hand trace).
     pub received: u64,
     /// Datagrams dropped as malformed.
     pub malformed: u64,
+    /// Datagrams dropped because they came from another sender.
+    #[serde(default)]
+    pub foreign: u64,
+    /// Readings dropped because their `t` did not increase.
+    #[serde(default)]
+    pub backwards: u64,
     /// Times the data went stale (transitions fresh → stale).
     pub stale_events: u64,
     /// Control cycles run on stale data (the last goal held).
     pub stale_cycles: u64,
+}
+
+/// What a run's 500 Hz loop asks of the hand.
+pub trait HandSource {
+    /// Called once the robot is at the start pose of a run of `duration_s` seconds whose
+    /// flange starts at `start`: returns the hand's orientation at the start (`q_0`, the frame
+    /// {h0}). `tick` keeps the robot alive while the source waits.
+    fn begin(
+        &mut self,
+        start: &Isometry3<f64>,
+        duration_s: f64,
+        tick: &mut dyn FnMut() -> Result<()>,
+    ) -> Result<UnitQuaternion<f64>>;
+
+    /// One control cycle at run time `t_s` with the robot's actual flange pose: the hand
+    /// orientation to use now. Every new reading since the last call is appended to `trace`.
+    fn poll(
+        &mut self,
+        t_s: f64,
+        flange: &Isometry3<f64>,
+        trace: &mut Vec<HandTraceSample>,
+    ) -> UnitQuaternion<f64>;
+
+    /// The counters of a live source.
+    fn stats(&self) -> Option<HandStats> {
+        None
+    }
+
+    /// The latent cost of the run just done, for a source that models a person.
+    fn latent_cost(&self) -> Option<crate::operator::RunCost> {
+        None
+    }
+
+    /// Whether `begin` waits for a person (the observer tells them to align the hand).
+    fn is_live(&self) -> bool {
+        false
+    }
 }
 
 /// A hand trace replayed at its time stamps.
@@ -78,41 +227,39 @@ pub struct CsvHand {
     quat: Vec<UnitQuaternion<f64>>,
     pos: Option<Vec<Vector3<f64>>>,
     cursor: usize,
+    recorded: Option<usize>,
 }
 
 impl CsvHand {
-    /// Reads `t,qx,qy,qz,qw[,x,y,z]`; time must increase and quaternions be unit (±1e-6 is
-    /// normalised, beyond that an error naming the line).
-    pub fn read(path: &std::path::Path) -> anyhow::Result<Self> {
-        let traj = crate::trajcsv::read_trajectory(path)?;
+    /// Reads `t,qx,qy,qz,qw[,x,y,z]`; time must increase and quaternions be unit (within
+    /// [`dmps::quat::UNIT_TOLERANCE`], then normalised), else an error naming the line.
+    pub fn read(path: &std::path::Path) -> Result<Self> {
+        let traj = crate::trace::read_trajectory(path)?;
         let Some(q) = traj.quat else {
-            bail!(
-                "{}: a hand trace needs the columns qx,qy,qz,qw",
-                path.display()
-            );
+            return Err(Error::file(
+                path,
+                1,
+                "a hand trace needs the columns qx,qy,qz,qw",
+            ));
         };
         let mut quat = Vec::with_capacity(q.len());
-        for (k, [x, y, z, w]) in q.into_iter().enumerate() {
-            let line = k + 2;
-            let raw = Quaternion::new(w, x, y, z);
-            let n = raw.norm();
-            if (n - 1.0).abs() > 1e-6 {
-                bail!(
-                    "{}:{line}: quaternion ({x}, {y}, {z}, {w}) has norm {n}, not 1",
-                    path.display()
-                );
-            }
-            quat.push(UnitQuaternion::from_quaternion(raw));
+        for (k, xyzw) in q.into_iter().enumerate() {
+            let line = k as u64 + 2;
+            let uq = dmps::quat::from_xyzw(xyzw, "qx,qy,qz,qw", k)
+                .map_err(|e| Error::file(path, line, format!("columns `qx,qy,qz,qw`: {e}")))?;
+            quat.push(uq);
         }
         for k in 1..traj.t.len() {
             if traj.t[k] <= traj.t[k - 1] {
-                bail!(
-                    "{}:{}: time {} does not increase (previous {})",
-                    path.display(),
-                    k + 2,
-                    traj.t[k],
-                    traj.t[k - 1]
-                );
+                return Err(Error::file(
+                    path,
+                    k as u64 + 2,
+                    format!(
+                        "column `t`: time {} does not increase (previous {})",
+                        traj.t[k],
+                        traj.t[k - 1]
+                    ),
+                ));
             }
         }
         let pos = traj.pos.map(|p| {
@@ -125,6 +272,7 @@ impl CsvHand {
             quat,
             pos,
             cursor: 0,
+            recorded: None,
         })
     }
 
@@ -144,19 +292,41 @@ impl CsvHand {
         }
     }
 
-    /// Index of the sample the last [`CsvHand::at`] returned.
-    pub fn index(&self) -> usize {
-        self.cursor
-    }
-
     /// The first orientation of the trace (the hand's `q_0`).
     pub fn first(&self) -> UnitQuaternion<f64> {
         self.quat[0]
     }
 }
 
+impl HandSource for CsvHand {
+    fn begin(
+        &mut self,
+        _start: &Isometry3<f64>,
+        _duration_s: f64,
+        _tick: &mut dyn FnMut() -> Result<()>,
+    ) -> Result<UnitQuaternion<f64>> {
+        self.cursor = 0;
+        self.recorded = None;
+        Ok(self.first())
+    }
+
+    fn poll(
+        &mut self,
+        t_s: f64,
+        _flange: &Isometry3<f64>,
+        trace: &mut Vec<HandTraceSample>,
+    ) -> UnitQuaternion<f64> {
+        let r = self.at(t_s);
+        if self.recorded != Some(self.cursor) {
+            self.recorded = Some(self.cursor);
+            trace.push(HandTraceSample::new(t_s, &r));
+        }
+        r.quat
+    }
+}
+
 /// Parses one datagram `{"t":…, "q":[qx,qy,qz,qw], "p":[x,y,z]}`.
-pub fn parse_datagram(bytes: &[u8]) -> anyhow::Result<(f64, HandReading)> {
+pub fn parse_datagram(bytes: &[u8]) -> Result<(f64, HandReading)> {
     #[derive(serde::Deserialize)]
     struct Wire {
         t: f64,
@@ -164,36 +334,35 @@ pub fn parse_datagram(bytes: &[u8]) -> anyhow::Result<(f64, HandReading)> {
         #[serde(default)]
         p: Option<[f64; 3]>,
     }
-    let w: Wire = serde_json::from_slice(bytes).context("not a hand datagram")?;
-    if !w.t.is_finite() || w.q.iter().any(|v| !v.is_finite()) {
-        bail!("non-finite value in a hand datagram");
+    let bad = |why: String| Error::Hand(format!("datagram dropped: {why}"));
+    let w: Wire =
+        serde_json::from_slice(bytes).map_err(|e| bad(format!("not a hand datagram ({e})")))?;
+    if !w.t.is_finite() {
+        return Err(bad(format!("t = {} is not finite", w.t)));
     }
-    let [x, y, z, qw] = w.q;
-    let raw = Quaternion::new(qw, x, y, z);
-    if (raw.norm() - 1.0).abs() > 1e-3 {
-        bail!("hand quaternion norm {} is not 1", raw.norm());
-    }
+    let quat = dmps::quat::from_xyzw(w.q, "q", 0).map_err(|e| bad(e.to_string()))?;
     let pos = match w.p {
         Some(p) if p.iter().all(|v| v.is_finite()) => Some(Vector3::from(p)),
-        Some(_) => bail!("non-finite position in a hand datagram"),
+        Some(p) => return Err(bad(format!("non-finite position {p:?}"))),
         None => None,
     };
-    Ok((
-        w.t,
-        HandReading {
-            quat: UnitQuaternion::from_quaternion(raw),
-            pos,
-        },
-    ))
+    Ok((w.t, HandReading { quat, pos }))
 }
 
 /// A live hand over UDP.
 #[derive(Debug)]
 pub struct UdpHand {
     socket: UdpSocket,
+    from: Option<SenderFilter>,
     last: Option<HandReading>,
     last_at: Option<Instant>,
+    /// The source time of the last accepted reading, and of the run's first one.
+    last_t: Option<f64>,
+    t0: f64,
+    /// The run's first reading, not yet in its trace.
+    first: Option<HandReading>,
     timeout: Duration,
+    wait: Duration,
     stale: bool,
     stats: HandStats,
     buf: Vec<u8>,
@@ -202,15 +371,29 @@ pub struct UdpHand {
 }
 
 impl UdpHand {
-    /// Binds `addr` (non-blocking); data older than `timeout` is stale.
-    pub fn bind(addr: &str, timeout: Duration) -> anyhow::Result<Self> {
-        let socket = UdpSocket::bind(addr).with_context(|| format!("binding udp:{addr}"))?;
-        socket.set_nonblocking(true)?;
+    /// Binds `addr` (non-blocking); data older than `timeout` is stale; `begin` waits up to
+    /// `wait` for the first reading; only `from` (or the first sender) is accepted.
+    pub fn bind(
+        addr: &str,
+        from: Option<SenderFilter>,
+        timeout: Duration,
+        wait: Duration,
+    ) -> Result<Self> {
+        let socket =
+            UdpSocket::bind(addr).map_err(|e| Error::Hand(format!("binding udp:{addr}: {e}")))?;
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| Error::Hand(format!("udp:{addr}: {e}")))?;
         Ok(UdpHand {
             socket,
+            from,
             last: None,
             last_at: None,
+            last_t: None,
+            t0: 0.0,
+            first: None,
             timeout,
+            wait,
             stale: false,
             stats: HandStats::default(),
             buf: vec![0; 2048],
@@ -219,28 +402,49 @@ impl UdpHand {
     }
 
     /// The bound address (useful with port 0).
-    #[cfg(test)]
-    pub fn local_addr(&self) -> anyhow::Result<std::net::SocketAddr> {
-        Ok(self.socket.local_addr()?)
+    pub fn local_addr(&self) -> Result<SocketAddr> {
+        self.socket
+            .local_addr()
+            .map_err(|e| Error::Hand(format!("local address: {e}")))
     }
 
-    /// Drains every datagram that has arrived; returns the latest valid reading and whether it
-    /// is fresh. Never blocks.
-    pub fn poll(&mut self, now: Instant) -> (Option<HandReading>, bool) {
+    /// Drains every datagram that has arrived; each valid one from the accepted sender, in
+    /// order, goes to `each` with its source time; returns the latest valid reading and whether
+    /// it is fresh. Never blocks.
+    pub fn poll_with(
+        &mut self,
+        now: Instant,
+        each: &mut dyn FnMut(f64, &HandReading),
+    ) -> (Option<HandReading>, bool) {
         loop {
-            match self.socket.recv(&mut self.buf) {
-                Ok(n) => match self.buf.get(..n).map(parse_datagram) {
-                    Some(Ok((_, reading))) => {
-                        self.last = Some(reading);
-                        self.last_at = Some(now);
-                        self.stats.received += 1;
+            match self.socket.recv_from(&mut self.buf) {
+                Ok((n, sender)) => {
+                    if self.from.is_some_and(|f| !f.accepts(&sender)) {
+                        self.stats.foreign += 1;
+                        continue;
                     }
-                    Some(Err(e)) => {
-                        self.stats.malformed += 1;
-                        self.last_error = Some(format!("{e:#}"));
+                    match self.buf.get(..n).map(parse_datagram) {
+                        Some(Ok((t, reading))) => {
+                            if self.last_t.is_some_and(|last| t <= last) {
+                                self.stats.backwards += 1;
+                                continue;
+                            }
+                            if self.from.is_none() {
+                                self.from = Some(SenderFilter::Addr(sender));
+                            }
+                            self.last_t = Some(t);
+                            self.last = Some(reading);
+                            self.last_at = Some(now);
+                            self.stats.received += 1;
+                            each(t, &reading);
+                        }
+                        Some(Err(e)) => {
+                            self.stats.malformed += 1;
+                            self.last_error = Some(e.to_string());
+                        }
+                        None => self.stats.malformed += 1,
                     }
-                    None => self.stats.malformed += 1,
-                },
+                }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => break,
                 Err(_) => {
                     self.stats.malformed += 1;
@@ -263,6 +467,11 @@ impl UdpHand {
         (self.last, fresh)
     }
 
+    /// [`UdpHand::poll_with`] without the readings.
+    pub fn poll(&mut self, now: Instant) -> (Option<HandReading>, bool) {
+        self.poll_with(now, &mut |_, _| {})
+    }
+
     /// Waits up to `wait` for the first valid reading that arrives from now on (the hand's
     /// `q_0`): what queued up before (the socket buffer keeps the *oldest* datagrams once it
     /// is full, seconds old after a pause) is discarded. `tick` runs between polls (it keeps a
@@ -270,26 +479,28 @@ impl UdpHand {
     pub fn wait_first(
         &mut self,
         wait: Duration,
-        tick: &mut dyn FnMut() -> anyhow::Result<()>,
-    ) -> anyhow::Result<HandReading> {
+        tick: &mut dyn FnMut() -> Result<()>,
+    ) -> Result<HandReading> {
         let received = self.drain();
         let deadline = Instant::now() + wait;
         loop {
             if let (Some(r), true) = self.poll(Instant::now()) {
                 if self.stats.received > received {
+                    self.t0 = self.last_t.unwrap_or(0.0);
                     return Ok(r);
                 }
             }
             if Instant::now() > deadline {
-                bail!(
-                    "no valid hand datagram within {:?} ({} malformed{})",
+                return Err(Error::Hand(format!(
+                    "no valid hand datagram within {:?} ({} malformed, {} from other senders{})",
                     wait,
                     self.stats.malformed,
+                    self.stats.foreign,
                     self.last_error
                         .as_deref()
                         .map(|e| format!(", the last: {e}"))
                         .unwrap_or_default()
-                );
+                )));
             }
             tick()?;
         }
@@ -308,6 +519,52 @@ impl UdpHand {
     pub fn stats(&self) -> HandStats {
         self.stats
     }
+
+    /// Why the last malformed datagram was dropped.
+    pub fn last_error(&self) -> Option<&str> {
+        self.last_error.as_deref()
+    }
+}
+
+impl HandSource for UdpHand {
+    fn begin(
+        &mut self,
+        _start: &Isometry3<f64>,
+        _duration_s: f64,
+        tick: &mut dyn FnMut() -> Result<()>,
+    ) -> Result<UnitQuaternion<f64>> {
+        self.stats = HandStats::default();
+        self.last_t = None;
+        let wait = self.wait;
+        let first = self.wait_first(wait, tick)?;
+        self.first = Some(first);
+        Ok(first.quat)
+    }
+
+    fn poll(
+        &mut self,
+        _t_s: f64,
+        _flange: &Isometry3<f64>,
+        trace: &mut Vec<HandTraceSample>,
+    ) -> UnitQuaternion<f64> {
+        if let Some(r) = self.first.take() {
+            trace.push(HandTraceSample::new(0.0, &r));
+        }
+        let t0 = self.t0;
+        let (last, _fresh) = self.poll_with(Instant::now(), &mut |t, r| {
+            trace.push(HandTraceSample::new(t - t0, r));
+        });
+        // Stale data holds the last valid orientation: the last goal.
+        last.map_or_else(UnitQuaternion::identity, |r| r.quat)
+    }
+
+    fn stats(&self) -> Option<HandStats> {
+        Some(self.stats)
+    }
+
+    fn is_live(&self) -> bool {
+        true
+    }
 }
 
 #[cfg(test)]
@@ -322,10 +579,29 @@ mod tests {
         );
         assert_eq!(
             "udp:127.0.0.1:5005".parse::<HandSpec>().unwrap(),
-            HandSpec::Udp("127.0.0.1:5005".into())
+            HandSpec::Udp {
+                bind: "127.0.0.1:5005".into(),
+                from: None
+            }
         );
         assert_eq!("virtual".parse::<HandSpec>().unwrap(), HandSpec::Virtual);
-        for bad in ["csv:", "udp:5005", "tcp:1", ""] {
+        assert_eq!(
+            "udp:0.0.0.0:5005,from=10.0.0.7:9000"
+                .parse::<HandSpec>()
+                .unwrap(),
+            HandSpec::Udp {
+                bind: "0.0.0.0:5005".into(),
+                from: Some(SenderFilter::Addr("10.0.0.7:9000".parse().unwrap()))
+            }
+        );
+        for bad in [
+            "csv:",
+            "udp:5005",
+            "tcp:1",
+            "",
+            "udp:0.0.0.0:1,to=x",
+            "udp:0.0.0.0:1,from=host",
+        ] {
             assert!(bad.parse::<HandSpec>().is_err(), "{bad}");
         }
     }
@@ -343,7 +619,13 @@ mod tests {
 
     #[test]
     fn udp_counts_malformed_holds_last_and_reports_stale() {
-        let mut hand = UdpHand::bind("127.0.0.1:0", Duration::from_millis(50)).unwrap();
+        let mut hand = UdpHand::bind(
+            "127.0.0.1:0",
+            None,
+            Duration::from_millis(50),
+            Duration::from_secs(2),
+        )
+        .unwrap();
         let addr = hand.local_addr().unwrap();
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
         let q = UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3);
@@ -375,11 +657,7 @@ mod tests {
         assert!(ticks > 5, "{ticks} ticks while waiting");
         assert_eq!(hand.stats().malformed, 2);
         // The last malformed one (NaN is not JSON) is named.
-        assert!(hand
-            .last_error
-            .as_deref()
-            .unwrap()
-            .contains("not a hand datagram"));
+        assert!(hand.last_error().unwrap().contains("not a hand datagram"));
         // No more data: stale, last orientation held.
         let later = Instant::now() + Duration::from_millis(200);
         let (held, fresh) = hand.poll(later);
@@ -409,5 +687,107 @@ mod tests {
         std::fs::write(&p, "t,qx,qy,qz,qw\n0,0,0,0,2\n").unwrap();
         let e = CsvHand::read(&p).unwrap_err().to_string();
         assert!(e.contains(":2:") && e.contains("norm"), "{e}");
+    }
+
+    fn datagram(t: f64, q: &UnitQuaternion<f64>, p: [f64; 3]) -> String {
+        format!(
+            r#"{{"t":{t},"q":[{},{},{},{}],"p":[{},{},{}]}}"#,
+            q.i, q.j, q.k, q.w, p[0], p[1], p[2]
+        )
+    }
+
+    /// Every valid datagram of the accepted sender reaches the trace, in order, even many in
+    /// one control cycle; other senders and readings whose t goes backwards are counted and
+    /// dropped.
+    #[test]
+    fn udp_keeps_every_reading_of_one_sender_and_drops_the_rest() {
+        let mut hand = UdpHand::bind(
+            "127.0.0.1:0",
+            None,
+            Duration::from_secs(5),
+            Duration::from_secs(2),
+        )
+        .unwrap();
+        let addr = hand.local_addr().unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let intruder = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let q = UnitQuaternion::identity();
+        let sender = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(30));
+            tx.send_to(datagram(10.0, &q, [0.0, 0.0, 0.0]).as_bytes(), addr)
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(30));
+            for k in 1..=50 {
+                tx.send_to(
+                    datagram(10.0 + k as f64 * 0.01, &q, [k as f64, 0.0, 0.0]).as_bytes(),
+                    addr,
+                )
+                .unwrap();
+                intruder
+                    .send_to(datagram(99.0, &q, [-1.0, 0.0, 0.0]).as_bytes(), addr)
+                    .unwrap();
+            }
+            // Backwards in time: dropped.
+            tx.send_to(datagram(10.2, &q, [-2.0, 0.0, 0.0]).as_bytes(), addr)
+                .unwrap();
+        });
+        let start = Isometry3::identity();
+        hand.begin(&start, 1.0, &mut || {
+            std::thread::sleep(Duration::from_millis(1));
+            Ok(())
+        })
+        .unwrap();
+        sender.join().unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        let mut trace = Vec::new();
+        // One control cycle drains all 50 + 50 + 1 queued datagrams.
+        HandSource::poll(&mut hand, 0.0, &start, &mut trace);
+        let xs: Vec<f64> = trace.iter().map(|s| s.pos.unwrap()[0]).collect();
+        let want: Vec<f64> = (0..=50).map(f64::from).collect();
+        assert_eq!(xs, want, "every datagram of the first sender, as received");
+        assert!(
+            (trace[50].t - 0.5).abs() < 1e-9,
+            "times relative to the first reading"
+        );
+        let st = hand.stats();
+        assert_eq!(
+            (st.received, st.foreign, st.backwards),
+            (51, 50, 1),
+            "{st:?}"
+        );
+    }
+
+    /// `from=ADDR` accepts only that sender, even when another one speaks first.
+    #[test]
+    fn udp_from_filter_names_the_sender() {
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let other = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let from = SenderFilter::Addr(tx.local_addr().unwrap());
+        let mut hand = UdpHand::bind(
+            "127.0.0.1:0",
+            Some(from),
+            Duration::from_secs(5),
+            Duration::from_secs(2),
+        )
+        .unwrap();
+        let addr = hand.local_addr().unwrap();
+        let q = UnitQuaternion::identity();
+        let sender = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(30));
+            other
+                .send_to(datagram(1.0, &q, [7.0, 0.0, 0.0]).as_bytes(), addr)
+                .unwrap();
+            tx.send_to(datagram(2.0, &q, [1.0, 0.0, 0.0]).as_bytes(), addr)
+                .unwrap();
+        });
+        let first = hand
+            .wait_first(Duration::from_secs(2), &mut || {
+                std::thread::sleep(Duration::from_millis(1));
+                Ok(())
+            })
+            .unwrap();
+        sender.join().unwrap();
+        assert_eq!(first.pos.unwrap().x, 1.0);
+        assert_eq!(hand.stats().foreign, 1);
     }
 }

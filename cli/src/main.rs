@@ -1,25 +1,14 @@
-//! `copaint`: the command-line tool of the copaint workspace.
+//! `copaint`: the command line of the study engine (the `copaint` library). Each command
+//! parses its arguments, reads its files, calls one library function and prints; errors go to
+//! stderr once, with the file, line and field at fault.
 //!
-//! The CLI is thin: argument parsing, files, progress, plots and wiring. Every algorithm lives
-//! in a library crate (`dmps`, `glis`, `ergo-metrics`, `ur-rtde`). Each command group has its
-//! own module; errors go to stderr with the file, line and field at fault and a non-zero exit
-//! code, and `--json` output goes to stdout only.
+//! Exit codes: 0 success; 2 usage (a flag or value the command line refuses); 3 bad input
+//! (a file's content, a value out of range, a resume that does not match, a lock held by
+//! another process); 4 a failure at run time (the robot, its connection, the hand, the disk;
+//! a run stopped at a limit); 5 a session that stopped before its end (resume it).
 
-mod demo;
-mod dmp_cmd;
-mod fsutil;
-mod hand;
-mod metrics;
-mod operator;
-mod pbo;
-mod plots;
-mod robot;
-mod robot_run;
-mod runner;
-mod session;
-mod study;
-mod study_plots;
-mod trajcsv;
+mod cmd;
+mod report;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -36,40 +25,38 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the whole study, simulated, with nothing to set up.
-    Demo(demo::DemoArgs),
+    Demo(cmd::demo::DemoArgs),
     /// Learn, roll out and check Dynamic Movement Primitives.
     #[command(subcommand)]
-    Dmp(dmp_cmd::DmpCommand),
+    Dmp(cmd::dmp::DmpCommand),
     /// Preference-based optimisation (GLISp) with a state file, one answer at a time.
     #[command(subcommand)]
-    Pbo(pbo::PboCommand),
+    Pbo(cmd::pbo::PboCommand),
     /// Ergonomics metrics (ξ, λ_z, λ_x) of a static and an optimised test.
-    Metrics(metrics::MetricsArgs),
+    Metrics(cmd::metrics::MetricsArgs),
     /// Run the UR5e controller simulator (RTDE 30004, dashboard 29999, script 30003).
-    Sim(robot::SimArgs),
+    Sim(cmd::sim::SimArgs),
     /// Talk to a robot (or the simulator): status, one run of a model.
     #[command(subcommand)]
-    Robot(robot::RobotCommand),
+    Robot(cmd::robot::RobotCommand),
     /// The study runner for a real participant (resumable).
-    Session(session::SessionArgs),
+    Session(cmd::session::SessionArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cmd::init_tracing();
     let result = match cli.command {
-        Command::Demo(args) => demo::run(args),
-        Command::Dmp(cmd) => dmp_cmd::run(cmd),
-        Command::Pbo(cmd) => pbo::run(cmd),
-        Command::Metrics(args) => metrics::run(args),
-        Command::Sim(args) => robot::run_sim(args),
-        Command::Robot(cmd) => robot::run(cmd),
-        Command::Session(args) => session::run(args),
+        Command::Demo(args) => cmd::demo::run(args),
+        Command::Dmp(c) => cmd::dmp::run(c),
+        Command::Pbo(c) => cmd::pbo::run(c),
+        Command::Metrics(args) => cmd::metrics::run(args),
+        Command::Sim(args) => cmd::sim::run(args),
+        Command::Robot(c) => cmd::robot::run(c),
+        Command::Session(args) => cmd::session::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::from(2)
-        }
+        Err(err) => cmd::exit(&err),
     }
 }

@@ -45,6 +45,7 @@
 //! occlusion; the preference is a fixed weighted sum, the same for every participant apart from
 //! their height and pace.
 
+use crate::hand::{HandSource, HandTraceSample};
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -88,7 +89,13 @@ impl Participant {
 
     /// Shoulder height above the floor, `h_S = h_P − δ_H` (m).
     pub fn shoulder_height_m(&self, head_height_m: f64) -> f64 {
-        self.height_m - head_height_m
+        let subject = ergo_metrics::Subject {
+            head_height_m,
+            ..ergo_metrics::Subject::new(self.height_m)
+        };
+        subject
+            .shoulder_height_m()
+            .unwrap_or(self.height_m - head_height_m)
     }
 }
 
@@ -289,7 +296,6 @@ impl VirtualOperator {
     }
 
     /// The shoulder position in the base frame.
-    #[cfg(test)]
     pub fn shoulder(&self) -> Point3<f64> {
         self.shoulder
     }
@@ -366,22 +372,16 @@ impl VirtualOperator {
     /// The latent cost of the run lived so far.
     pub fn cost(&self) -> RunCost {
         let n = self.samples.len().max(1) as f64;
-        let std = |f: &dyn Fn(&HandSample) -> f64| {
-            let mean = self.samples.iter().map(f).sum::<f64>() / n;
-            (self
-                .samples
-                .iter()
-                .map(|s| (f(s) - mean).powi(2))
-                .sum::<f64>()
-                / n)
-                .sqrt()
+        let std = |f: fn(&HandSample) -> f64| {
+            let v: Vec<f64> = self.samples.iter().map(f).collect();
+            ergo_metrics::std_dev(&v, 0).unwrap_or(0.0)
         };
-        let dispersion = std(&|s| s.pos.x) + std(&|s| s.pos.z);
-        let h_s = self.participant.shoulder_height_m(self.scene.head_height_m);
+        let dispersion = std(|s| s.pos.x) + std(|s| s.pos.z);
+        let subject = self.subject();
         let overhead = self
             .samples
             .iter()
-            .filter(|s| (s.pos.z + self.scene.base_height_m) / h_s >= 1.0)
+            .filter(|s| subject.xi(s.pos.z).is_ok_and(|xi| xi >= 1.0))
             .count() as f64
             / n;
         let need = self.scene.coverage_per_patch * self.participant.pace_s;
@@ -409,31 +409,107 @@ impl VirtualOperator {
             total,
         }
     }
+
+    /// The participant as the metrics see them (height, head height, base height).
+    pub fn subject(&self) -> ergo_metrics::Subject {
+        ergo_metrics::Subject {
+            height_m: self.participant.height_m,
+            head_height_m: self.scene.head_height_m,
+            base_height_m: self.scene.base_height_m,
+        }
+    }
 }
 
-/// A preference answer of the operator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Verdict {
-    /// The new run was better than the incumbent.
-    Better,
-    /// As good.
-    Same,
-    /// Worse.
-    Worse,
+/// The virtual operator as a [`HandSource`]: a fresh [`VirtualOperator`] for every run, who
+/// looks at the piece at the camera rate and holds the hand in between.
+#[derive(Debug, Clone)]
+pub struct VirtualHand {
+    participant: Participant,
+    scene: Scene,
+    weights: CostWeights,
+    op: Option<VirtualOperator>,
+    hand_q: UnitQuaternion<f64>,
+    next_look: f64,
 }
 
-/// Compares the latent cost of a new run with the incumbent's: *better* if lower by more than
-/// `band`, *worse* if higher by more than `band`, *as good* otherwise. `noise` is a sample of
-/// the answer noise added to the difference (0 for a perfectly consistent person).
-pub fn judge(new_cost: f64, incumbent_cost: f64, band: f64, noise: f64) -> Verdict {
-    let diff = new_cost - incumbent_cost + noise;
-    if diff < -band {
-        Verdict::Better
-    } else if diff > band {
-        Verdict::Worse
-    } else {
-        Verdict::Same
+impl VirtualHand {
+    /// The operator `participant` in `scene`, answering with `weights`.
+    ///
+    /// # Examples
+    /// ```
+    /// use copaint::hand::HandSource;
+    /// use copaint::operator::{CostWeights, Participant, Scene, VirtualHand};
+    /// use nalgebra::Isometry3;
+    /// let p = Participant::defaults(1).remove(0);
+    /// let mut h = VirtualHand::new(p, Scene::default(), CostWeights::default());
+    /// let start = Isometry3::identity();
+    /// let q0 = h.begin(&start, 10.0, &mut || Ok(()))?;
+    /// let mut trace = Vec::new();
+    /// h.poll(0.0, &start, &mut trace);
+    /// assert_eq!(trace.len(), 1);
+    /// assert!(h.latent_cost().is_some() && q0 == start.rotation);
+    /// # Ok::<(), copaint::Error>(())
+    /// ```
+    pub fn new(participant: Participant, scene: Scene, weights: CostWeights) -> Self {
+        VirtualHand {
+            participant,
+            scene,
+            weights,
+            op: None,
+            hand_q: UnitQuaternion::identity(),
+            next_look: 0.0,
+        }
+    }
+
+    /// The operator of the run under way or just done.
+    pub fn operator(&self) -> Option<&VirtualOperator> {
+        self.op.as_ref()
+    }
+}
+
+impl HandSource for VirtualHand {
+    fn begin(
+        &mut self,
+        start: &Isometry3<f64>,
+        duration_s: f64,
+        _tick: &mut dyn FnMut() -> crate::Result<()>,
+    ) -> crate::Result<UnitQuaternion<f64>> {
+        let op = VirtualOperator::new(
+            self.participant.clone(),
+            self.scene,
+            self.weights,
+            start,
+            duration_s,
+        );
+        self.hand_q = op.initial_hand();
+        self.next_look = 0.0;
+        self.op = Some(op);
+        Ok(self.hand_q)
+    }
+
+    fn poll(
+        &mut self,
+        t_s: f64,
+        flange: &Isometry3<f64>,
+        trace: &mut Vec<HandTraceSample>,
+    ) -> UnitQuaternion<f64> {
+        if let Some(op) = &mut self.op {
+            if t_s >= self.next_look {
+                let s = op.observe(t_s, flange);
+                self.hand_q = s.quat;
+                self.next_look += op.period_s();
+                trace.push(HandTraceSample {
+                    t: s.t,
+                    quat: dmps::quat::to_xyzw(&s.quat),
+                    pos: Some([s.pos.x, s.pos.y, s.pos.z]),
+                });
+            }
+        }
+        self.hand_q
+    }
+
+    fn latent_cost(&self) -> Option<RunCost> {
+        self.op.as_ref().map(VirtualOperator::cost)
     }
 }
 
@@ -535,13 +611,5 @@ mod tests {
         let c_rushed = rushed.cost();
         assert!(c_rushed.painted_fraction < c_still.painted_fraction);
         assert!(c_rushed.pace_mismatch > c_still.pace_mismatch);
-    }
-
-    #[test]
-    fn judge_bands() {
-        assert_eq!(judge(1.0, 2.0, 0.05, 0.0), Verdict::Better);
-        assert_eq!(judge(2.0, 1.0, 0.05, 0.0), Verdict::Worse);
-        assert_eq!(judge(1.0, 1.02, 0.05, 0.0), Verdict::Same);
-        assert_eq!(judge(1.0, 1.02, 0.05, 0.5), Verdict::Worse);
     }
 }

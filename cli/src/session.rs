@@ -1,185 +1,166 @@
-//! `copaint session`: the study runner for a real participant, against a robot (`--robot HOST`)
-//! or the simulator (`--sim`), with the hand from `udp:` or `csv:`.
+//! `copaint session`'s engine: the study for a real participant, against a robot or the
+//! simulator, with the hand from `udp:` or `csv:`, answers from a terminal, and everything
+//! saved in a session folder so that the same call resumes where it stopped.
 //!
-//! The paper's protocol: first the *static test* (the robot holds the piece still at the start
-//! pose for `--static-seconds`), then the PBO runs — before each it prints θ; after it, it asks
-//! the operator on the terminal whether the run was better, as good or worse than the best so
-//! far, and whether it was feasible — and last the *optimised test* (θ* once more). The hand
-//! readings of every executed run are written as a trace (`t,x,y,z,qx,qy,qz,qw`; positions
-//! when the source has them): `DIR/static.csv`, `DIR/runs/run-NN.csv`, `DIR/optimized.csv`,
-//! the layout `copaint metrics` and `copaint metrics study` read (use `--dir STUDY/ID`); at the
-//! end the session prints the ergonomics metrics of the static vs the optimised test.
-//!
-//! The whole state (GLISp's, the runs so far) is written atomically to `DIR/session.json` after
-//! the static test, every answer and the optimised test, so `copaint session` on the same
-//! folder resumes where it stopped, whatever stopped it (end of input, Ctrl-C, `kill -9`, a
-//! power cut): at worst the runs since the last saved step are repeated (two in the first
-//! iteration, which runs θ_1 and θ_2).
-//!
-//! Between runs — while the operator answers, while θ is checked, while it waits for the
-//! hand — the session keeps the robot's control program alive (one idle command per
-//! controller cycle), so the controller's 10 Hz watchdog does not stop it.
+//! The folder holds `session.json` ([`SessionRecord`], saved after the static test, every
+//! answer and the optimised test) and the hand trace of every executed run
+//! (`static.csv`, `runs/run-NN.csv`, `optimized.csv`, `t,x,y,z,qx,qy,qz,qw`), the layout
+//! `copaint metrics` and `copaint metrics study` read.
 
-use crate::hand::{CsvHand, HandSpec, UdpHand};
-use crate::runner::{self, HandInput, RunOptions};
-use anyhow::{bail, Context};
-use dmps::{CartesianDmp, Theta};
-use glis::{Answer, Bounds, Glisp, Preference, Settings};
-use serde::{Deserialize, Serialize};
+use crate::cell::{Cell, CellConfig, RunPlan};
+use crate::error::{Error, Result};
+use crate::hand::{CsvHand, HandSource, HandSpec, UdpHand};
+use crate::protocol::{self, Answerer, CellExecutor, Event, Observer, Outcome, RunKind, Told};
+use crate::record::{ProtocolSettings, RunRecord, SessionRecord};
+use glis::{Answer, Glisp, Preference};
+use std::cell::RefCell;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Duration;
 
-/// The static test's default length (s): a run at the middle of the paper's τ̄ range.
-const DEFAULT_STATIC_S: f64 = 1.0 / 0.06;
+/// The robot of a session.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RobotTarget {
+    /// An in-process simulator (`lockstep`: faster than real time).
+    Sim {
+        /// One 2 ms cycle per command.
+        lockstep: bool,
+    },
+    /// A controller at this address (RTDE 30004, script port 30003).
+    Host(String),
+}
 
-/// Format version of `session.json`.
-pub const SESSION_FORMAT_VERSION: u32 = 1;
-
-/// Arguments of `copaint session`.
-#[derive(Debug, clap::Args)]
-pub struct SessionArgs {
-    /// Session folder (`session.json` is written there after every answer).
-    #[arg(long)]
+/// What `copaint session` was asked to do. `None` settings take the stored value on a
+/// resume and the default for a new session.
+#[derive(Debug, Clone)]
+pub struct SessionConfig {
+    /// The session folder.
     pub dir: PathBuf,
-    /// Participant identifier.
-    #[arg(long)]
-    pub participant: String,
-    /// Participant's body height (m).
-    #[arg(long)]
-    pub height: f64,
-    /// Robot controller address (RTDE 30004, script port 30003).
-    #[arg(long, conflicts_with = "sim", required_unless_present = "sim")]
-    pub robot: Option<String>,
-    /// Use an in-process simulator instead of a robot.
-    #[arg(long)]
-    pub sim: bool,
-    /// With --sim: advance the simulator in lockstep (faster than real time) instead of at 500 Hz.
-    #[arg(long, requires = "sim")]
-    pub lockstep: bool,
-    /// Hand source: csv:FILE or udp:HOST:PORT.
-    #[arg(long)]
-    pub hand: HandSpec,
-    /// DMP model (from `copaint dmp learn`); the embedded c-shaped demo when omitted.
-    #[arg(long)]
-    pub model: Option<PathBuf>,
-    /// Tested parameter sets (N).
-    #[arg(long, default_value_t = 15)]
-    pub budget: usize,
-    /// Initial samples (N̄).
-    #[arg(long, default_value_t = 6)]
-    pub initial: usize,
-    /// GLISp seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Seconds without hand data after which it is stale (udp).
-    #[arg(long, default_value_t = 0.2)]
-    pub hand_timeout: f64,
-    /// Length of the static test (s, 1–600); default 16.7 s, a run at the middle of the
-    /// paper's τ̄ range (1/0.06).
-    #[arg(long, value_name = "SECONDS")]
-    pub static_seconds: Option<f64>,
-    /// Height of the robot base frame's origin above the floor (m), for the metrics; saved
-    /// with the session (default 0).
-    #[arg(long, value_name = "METRES", allow_negative_numbers = true)]
-    pub base_height: Option<f64>,
-}
-
-/// One run of the session.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SessionRun {
-    /// θ = [τ̄, k_s, k_m].
-    pub theta: Vec<f64>,
-    /// Whether it was executed.
-    pub executed: bool,
-    /// Why it was not feasible.
-    pub infeasible: Option<String>,
-    /// Controller cycles missed.
-    pub missed_cycles: u64,
-    /// Hand datagrams dropped as malformed.
-    pub hand_malformed: u64,
-    /// Control cycles run on stale hand data.
-    pub hand_stale_cycles: u64,
-    /// The hand trace of the run, relative to the session folder.
-    #[serde(default)]
-    pub hand_trace: Option<String>,
-}
-
-/// `DIR/session.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SessionFile {
-    /// [`SESSION_FORMAT_VERSION`].
-    pub format_version: u32,
     /// Participant identifier.
     pub participant: String,
     /// Body height (m).
     pub height_m: f64,
-    /// The optimiser's complete state.
-    pub glis: serde_json::Value,
-    /// Runs executed or checked, in order.
-    pub runs: Vec<SessionRun>,
-    /// Answers given so far, in order (`better`, `same`, `worse`).
-    pub answers: Vec<Preference>,
     /// Height of the robot base frame's origin above the floor (m).
-    #[serde(default)]
-    pub base_height_m: f64,
-    /// The static test, once done.
-    #[serde(default)]
-    pub static_test: Option<SessionRun>,
-    /// The optimised test (θ* once more), once done.
-    #[serde(default)]
-    pub optimized_test: Option<SessionRun>,
+    pub base_height_m: Option<f64>,
+    /// The robot.
+    pub robot: RobotTarget,
+    /// The hand source (`csv:` or `udp:`).
+    pub hand: HandSpec,
+    /// Seconds without hand data after which it is stale (udp).
+    pub hand_timeout_s: f64,
+    /// The DMP model file; the embedded c-shaped demo when `None`.
+    pub model: Option<PathBuf>,
+    /// Tested parameter sets (N), default 15.
+    pub budget: Option<usize>,
+    /// Initial samples (N̄), default 6.
+    pub initial: Option<usize>,
+    /// GLISp seed, default 0.
+    pub seed: Option<u64>,
+    /// Length of the static test (s), default [`protocol::DEFAULT_STATIC_S`].
+    pub static_s: Option<f64>,
 }
 
-fn load(path: &Path) -> anyhow::Result<Option<SessionFile>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
-    };
-    let file: SessionFile = serde_json::from_str(&text).map_err(|e| {
-        anyhow::anyhow!(
-            "{}:{}: not a copaint session file ({e})",
-            path.display(),
-            e.line()
-        )
-    })?;
-    if file.format_version != SESSION_FORMAT_VERSION {
-        bail!(
-            "{}: session format version {} (this copaint reads {})",
-            path.display(),
-            file.format_version,
-            SESSION_FORMAT_VERSION
-        );
-    }
-    Ok(Some(file))
-}
-
-fn save(path: &Path, file: &SessionFile) -> anyhow::Result<()> {
-    let json = serde_json::to_vec_pretty(file)?;
-    crate::fsutil::write_atomic(path, &json)
-}
-
-fn load_model(path: Option<&Path>) -> anyhow::Result<CartesianDmp> {
-    match path {
-        None => crate::study::demo_model(),
-        Some(p) => runner::load_model(p),
+/// Checks that `value` is finite and within `[lo, hi]`.
+pub fn check_range(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f64> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::invalid(
+            field,
+            value,
+            format!("must be in [{lo}, {hi}]{unit}"),
+        ))
     }
 }
 
-/// Reads one answer line from `input` (lines from a reader thread); `None` at the end of
-/// input. `tick` runs while no line has arrived (it keeps the robot alive).
-fn prompt(
+/// Checks a body height in metres.
+pub fn check_height(field: &str, height_m: f64) -> Result<f64> {
+    if height_m.is_finite() && (1.0..=2.5).contains(&height_m) {
+        Ok(height_m)
+    } else {
+        Err(Error::invalid(
+            field,
+            height_m,
+            "a body height must be in [1.0, 2.5] m (did you give centimetres?)",
+        ))
+    }
+}
+
+/// How a session call ended.
+#[derive(Debug)]
+pub struct SessionEnd {
+    /// Complete, or stopped for lack of answers (resume with the same call).
+    pub outcome: Outcome,
+    /// The record as saved.
+    pub record: SessionRecord,
+}
+
+impl SessionEnd {
+    /// θ* of the session, when there is one.
+    pub fn best(&self) -> Option<Vec<f64>> {
+        Glisp::from_value(self.record.glis.clone())
+            .ok()
+            .and_then(|o| o.best().map(<[f64]>::to_vec))
+    }
+
+    /// The static and the optimised test's hand traces, when both were written.
+    pub fn test_traces(&self, dir: &Path) -> Option<(PathBuf, PathBuf)> {
+        let trace = |r: &Option<RunRecord>| {
+            r.as_ref()
+                .and_then(|r| r.hand_trace.as_ref())
+                .map(|t| dir.join(t))
+        };
+        Some((
+            trace(&self.record.static_test)?,
+            trace(&self.record.optimized_test)?,
+        ))
+    }
+}
+
+/// The lines of `reader`, read on a thread of their own (so that the session can keep the
+/// robot alive while it waits); a line that is not UTF-8 arrives as text that matches no
+/// answer (so the question is asked again); the channel closes at the end of input or on a
+/// read error.
+pub fn lines(mut reader: impl BufRead + Send + 'static) -> Receiver<String> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut buf = Vec::new();
+        loop {
+            buf.clear();
+            match reader.read_until(b'\n', &mut buf) {
+                Ok(0) | Err(_) => break,
+                Ok(_) => {
+                    let line = String::from_utf8_lossy(&buf)
+                        .trim_end_matches(['\n', '\r'])
+                        .to_string();
+                    if tx.send(line).is_err() {
+                        break;
+                    }
+                }
+            }
+        }
+    });
+    rx
+}
+
+fn wrote(out: &mut dyn Write, text: std::fmt::Arguments<'_>) -> Result<()> {
+    out.write_fmt(text)
+        .and_then(|()| out.flush())
+        .map_err(|e| Error::io("writing", "the terminal", e))
+}
+
+/// Reads one answer line from `input`; `None` at the end of input. `tick` runs while no line
+/// has arrived (it keeps the robot alive).
+pub fn prompt(
     input: &Receiver<String>,
     out: &mut dyn Write,
     question: &str,
     choices: &[(&str, &str)],
-    tick: &mut dyn FnMut() -> anyhow::Result<()>,
-) -> anyhow::Result<Option<String>> {
+    tick: &mut dyn FnMut() -> Result<()>,
+) -> Result<Option<String>> {
     loop {
-        write!(out, "{question} ")?;
-        out.flush()?;
+        wrote(out, format_args!("{question} "))?;
         let line = loop {
             match input.try_recv() {
                 Ok(line) => break line,
@@ -193,525 +174,329 @@ fn prompt(
                 return Ok(Some((*value).to_string()));
             }
         }
-        writeln!(
+        let all: Vec<&str> = choices.iter().map(|c| c.1).collect();
+        wrote(
             out,
-            "  please answer one of: {}",
-            choices.iter().map(|c| c.1).collect::<Vec<_>>().join(", ")
+            format_args!("  please answer one of: {}\n", all.join(", ")),
         )?;
     }
 }
 
-fn connect(args: &SessionArgs, model: &CartesianDmp) -> anyhow::Result<runner::Robot> {
-    if args.sim {
-        runner::connect_sim(model, args.lockstep)
-    } else {
-        let host = args.robot.as_deref().context("--robot HOST or --sim")?;
-        runner::connect_robot(host, 30004, 30003, model)
-    }
+/// Answers typed at a terminal.
+struct Terminal<'a, 'b> {
+    input: &'a Receiver<String>,
+    out: &'a RefCell<&'b mut dyn Write>,
 }
 
-/// Runs `copaint session` reading answers from standard input.
-pub fn run(args: SessionArgs) -> anyhow::Result<()> {
-    let mut out = std::io::stdout();
-    run_with(
-        &args,
-        &lines(std::io::BufReader::new(std::io::stdin())),
-        &mut out,
-    )
-}
-
-/// The lines of `reader`, read on a thread of their own (so that the session can keep the
-/// robot alive while it waits); the channel closes at the end of input or on a read error.
-pub fn lines(reader: impl BufRead + Send + 'static) -> Receiver<String> {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in reader.lines() {
-            let Ok(line) = line else { break };
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    rx
-}
-
-/// The session loop with explicit input and output (tests drive it with scripted answers).
-pub fn run_with(
-    args: &SessionArgs,
-    input: &Receiver<String>,
-    out: &mut dyn Write,
-) -> anyhow::Result<()> {
-    if !(args.height.is_finite() && args.height > 0.3) {
-        bail!(
-            "--height {}: must be a body height in metres, above 0.3",
-            args.height
-        );
-    }
-    if matches!(args.hand, HandSpec::Virtual) {
-        bail!("--hand virtual is the demo's operator; a session needs csv:FILE or udp:HOST:PORT");
-    }
-    let static_s = args.static_seconds.unwrap_or(DEFAULT_STATIC_S);
-    if !(static_s.is_finite() && (1.0..=600.0).contains(&static_s)) {
-        bail!("--static-seconds {static_s}: must be in [1, 600]");
-    }
-    std::fs::create_dir_all(&args.dir)
-        .with_context(|| format!("creating {}", args.dir.display()))?;
-    let path = args.dir.join("session.json");
-    let model = load_model(args.model.as_deref())?;
-    let (mut file, mut opt) = match load(&path)? {
-        Some(f) => {
-            if f.participant != args.participant {
-                bail!(
-                    "{} belongs to participant {:?}, not {:?}",
-                    path.display(),
-                    f.participant,
-                    args.participant
-                );
-            }
-            if f.height_m != args.height {
-                bail!(
-                    "{} was started with --height {}, not {}",
-                    path.display(),
-                    f.height_m,
-                    args.height
-                );
-            }
-            if let Some(b) = args.base_height.filter(|b| *b != f.base_height_m) {
-                bail!(
-                    "{} was started with --base-height {}, not {b}",
-                    path.display(),
-                    f.base_height_m
-                );
-            }
-            let opt = Glisp::from_value(f.glis.clone())
-                .with_context(|| format!("{}: the optimiser state", path.display()))?;
-            writeln!(
-                out,
-                "resuming {} after {} answers",
-                path.display(),
-                f.answers.len()
-            )?;
-            (f, opt)
-        }
-        None => {
-            let bounds = Bounds::new(
-                crate::study::PAPER_LOWER.to_vec(),
-                crate::study::PAPER_UPPER.to_vec(),
-            )?;
-            let opt = Glisp::new(
-                bounds,
-                Settings {
-                    budget: args.budget,
-                    initial: Some(args.initial),
-                    seed: args.seed,
-                    ..Settings::default()
-                },
-            )?;
-            let f = SessionFile {
-                format_version: SESSION_FORMAT_VERSION,
-                participant: args.participant.clone(),
-                height_m: args.height,
-                glis: serde_json::to_value(opt.state())?,
-                runs: Vec::new(),
-                answers: Vec::new(),
-                base_height_m: args.base_height.unwrap_or(0.0),
-                static_test: None,
-                optimized_test: None,
-            };
-            save(&path, &f)?;
-            (f, opt)
-        }
-    };
-    // A session file from before the static test existed, already under way: it goes on
-    // without the static and optimised tests.
-    let protocol = file.static_test.is_some() || file.runs.is_empty();
-    if opt.is_done() && (file.optimized_test.is_some() || !protocol) {
-        writeln!(out, "the session is complete")?;
-        print_best(out, &opt)?;
-        print_metrics(out, args, &file)?;
-        return Ok(());
-    }
-    if !protocol {
-        writeln!(
+impl Answerer for Terminal<'_, '_> {
+    fn answer(
+        &mut self,
+        _candidate: &RunRecord,
+        _incumbent: Option<&RunRecord>,
+        keep_alive: &mut dyn FnMut() -> Result<()>,
+    ) -> Result<Option<Answer>> {
+        let mut guard = self.out.borrow_mut();
+        let out: &mut dyn Write = &mut **guard;
+        let Some(pref) = prompt(
+            self.input,
             out,
-            "this session started without a static test: no static / optimised test, no metrics"
-        )?;
-    }
-    let mut robot = connect(args, &model)?;
-    let mut hand = match &args.hand {
-        HandSpec::Csv(p) => LiveHand::Csv(CsvHand::read(p)?),
-        HandSpec::Udp(a) => LiveHand::Udp(UdpHand::bind(
-            a,
-            Duration::from_secs_f64(args.hand_timeout),
-        )?),
-        HandSpec::Virtual => bail!("no hand source"),
-    };
-    let opts = RunOptions::default();
-    let mut ctx = RunContext {
-        dir: &args.dir,
-        model: &model,
-        robot: &mut robot,
-        hand: &mut hand,
-        opts: &opts,
-        lockstep: args.lockstep,
-    };
-    if protocol && file.static_test.is_none() {
-        writeln!(
-            out,
-            "static test: the robot holds the piece still for {static_s:.1} s (paint as usual)"
-        )?;
-        let run = ctx.execute(None, Some(static_s), "static.csv", out)?;
-        file.static_test = Some(run);
-        save(&path, &file)?;
-    }
-    while !opt.is_done() {
-        let q = opt.ask()?;
-        let first = opt.answers().is_empty();
-        let mut thetas = Vec::new();
-        if first {
-            thetas.push(q.incumbent.clone());
-        }
-        thetas.push(q.candidate.clone());
-        let mut candidate_feasible = true;
-        for (i, th) in thetas.iter().enumerate() {
-            let label = if first && i == 0 { 1 } else { q.iteration };
-            writeln!(
-                out,
-                "run {label}/{}: θ = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}] ({:.1} s)",
-                args.budget,
-                th[0],
-                th[1],
-                th[2],
-                1.0 / th[0]
-            )?;
-            let trace = format!("runs/run-{:02}.csv", file.runs.len() + 1);
-            let run = ctx.execute(Some(th), None, &trace, out)?;
-            if i + 1 == thetas.len() {
-                candidate_feasible = run.infeasible.is_none();
-            } else if run.infeasible.is_some() {
-                // θ_1, the first incumbent, was stopped: GLISp learns it is infeasible.
-                opt.mark_incumbent_infeasible()?;
-            }
-            file.runs.push(run);
-        }
-        // θ* is still θ_1, which was stopped as infeasible.
-        let incumbent_infeasible = !best_is_feasible(&opt);
-        let answer = if !candidate_feasible {
-            writeln!(out, "  told GLISp: infeasible (worse)")?;
-            Answer::new(Preference::Worse).infeasible()
-        } else if incumbent_infeasible {
-            // As in the demo: a feasible run is better than an infeasible incumbent.
-            writeln!(
-                out,
-                "  told GLISp: better (the best so far, θ_1, was infeasible)"
-            )?;
-            Answer::new(Preference::Better)
-        } else {
-            let mut tick = || ctx.keep_alive();
-            let asked = match prompt(
-                input,
-                out,
-                "Was this run better, as good as, or worse than the best so far? [b/s/w]",
-                &[("b", "better"), ("s", "same"), ("w", "worse")],
-                &mut tick,
-            )? {
-                Some(pref) => prompt(
-                    input,
-                    out,
-                    "Was it feasible (could you paint)? [y/n]",
-                    &[("y", "yes"), ("n", "no")],
-                    &mut tick,
-                )?
-                .map(|feasible| (pref, feasible)),
-                None => None,
-            };
-            let Some((pref, feasible)) = asked else {
-                writeln!(
-                    out,
-                    "\nend of input: stopped after {} answers; run the same command to resume",
-                    file.answers.len()
-                )?;
-                return Ok(());
-            };
-            let preference = match pref.as_str() {
-                "better" => Preference::Better,
-                "same" => Preference::Same,
-                _ => Preference::Worse,
-            };
-            let a = Answer::new(preference);
-            if feasible == "no" {
-                a.infeasible()
-            } else {
-                a
-            }
+            "Was this run better, as good as, or worse than the best so far? [b/s/w]",
+            &[("b", "better"), ("s", "same"), ("w", "worse")],
+            keep_alive,
+        )?
+        else {
+            return Ok(None);
         };
-        opt.tell(answer)?;
-        file.answers.push(answer.preference);
-        file.glis = serde_json::to_value(opt.state())?;
-        save(&path, &file)?;
-    }
-    if !protocol {
-        writeln!(out, "the session is complete")?;
-        return print_best(out, &opt);
-    }
-    let best = opt
-        .best()
-        .context("the session ended without a θ* for the optimised test")?
-        .to_vec();
-    if !best_is_feasible(&opt) {
-        // Nothing beat θ_1 and θ_1 was infeasible: there is no θ* to test.
-        writeln!(
+        let Some(feasible) = prompt(
+            self.input,
             out,
-            "no optimised test: every run was infeasible, θ* = θ_1 was stopped too"
-        )?;
-        file.optimized_test = Some(SessionRun {
-            theta: best,
-            executed: false,
-            infeasible: Some("θ* (θ_1) was infeasible: not run".into()),
-            missed_cycles: 0,
-            hand_malformed: 0,
-            hand_stale_cycles: 0,
-            hand_trace: None,
+            "Was it feasible (could you paint)? [y/n]",
+            &[("y", "yes"), ("n", "no")],
+            keep_alive,
+        )?
+        else {
+            return Ok(None);
+        };
+        let a = Answer::new(match pref.as_str() {
+            "better" => Preference::Better,
+            "same" => Preference::Same,
+            _ => Preference::Worse,
         });
-        save(&path, &file)?;
-        writeln!(out, "the session is complete")?;
-        return Ok(());
+        Ok(Some(if feasible == "no" { a.infeasible() } else { a }))
     }
-    writeln!(
-        out,
-        "optimised test: θ* = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}] ({:.1} s)",
-        best[0],
-        best[1],
-        best[2],
-        1.0 / best[0]
-    )?;
-    let run = ctx.execute(Some(&best), None, "optimized.csv", out)?;
-    file.optimized_test = Some(run);
-    save(&path, &file)?;
-    writeln!(out, "the session is complete")?;
-    print_best(out, &opt)?;
-    print_metrics(out, args, &file)?;
-    Ok(())
 }
 
-/// Whether `θ*` is feasible (it is not while it is a `θ_1` marked infeasible).
-fn best_is_feasible(opt: &Glisp) -> bool {
-    opt.best_index()
-        .and_then(|i| opt.samples().get(i))
-        .is_some_and(|s| s.feasible)
-}
-
-/// The session's hand source.
-enum LiveHand {
-    Csv(CsvHand),
-    Udp(UdpHand),
-}
-
-/// What every run of a session needs.
-struct RunContext<'a> {
+/// Prints the session's progress, writes the hand traces and saves the record.
+struct Folder<'a, 'b> {
     dir: &'a Path,
-    model: &'a CartesianDmp,
-    robot: &'a mut runner::Robot,
-    hand: &'a mut LiveHand,
-    opts: &'a RunOptions,
-    /// The simulator runs in lockstep: keeping it alive needs no 500 Hz loop.
-    lockstep: bool,
+    path: PathBuf,
+    out: &'a RefCell<&'b mut dyn Write>,
+    live_hand: bool,
+    next_run: usize,
+    current_run: usize,
 }
 
-impl RunContext<'_> {
-    /// One controller cycle without a target (in lockstep, also a short sleep: the simulated
-    /// clock need not race while a person thinks).
-    fn keep_alive(&mut self) -> anyhow::Result<()> {
-        runner::keep_alive(&mut self.robot.ctrl)?;
-        if self.lockstep {
-            std::thread::sleep(Duration::from_millis(1));
+impl Observer for Folder<'_, '_> {
+    fn event(&mut self, event: Event<'_>) -> Result<()> {
+        let mut guard = self.out.borrow_mut();
+        let out: &mut dyn Write = &mut **guard;
+        match event {
+            Event::AlreadyComplete | Event::Complete => {
+                wrote(out, format_args!("the session is complete\n"))?;
+            }
+            Event::Starting { kind, budget, plan } => {
+                match (kind, plan) {
+                    (_, RunPlan::Hold(s)) => wrote(
+                        out,
+                        format_args!("static test: the robot holds the piece still for {s:.1} s (paint as usual)\n"),
+                    )?,
+                    (RunKind::Iteration(k), RunPlan::Dmp(th)) => {
+                        self.current_run = self.next_run;
+                        self.next_run += 1;
+                        wrote(
+                            out,
+                            format_args!(
+                                "run {k}/{budget}: θ = {} ({:.1} s)\n",
+                                crate::theta::format(&crate::theta::to_array(th)),
+                                1.0 / th.tau_bar
+                            ),
+                        )?;
+                    }
+                    (_, RunPlan::Dmp(th)) => wrote(
+                        out,
+                        format_args!(
+                            "optimised test: θ* = {} ({:.1} s)\n",
+                            crate::theta::format(&crate::theta::to_array(th)),
+                            1.0 / th.tau_bar
+                        ),
+                    )?,
+                }
+                if self.live_hand {
+                    wrote(out, format_args!("  waiting for the hand (align it with the piece)…\n"))?;
+                }
+            }
+            Event::NotExecuted { violation, .. } => {
+                wrote(out, format_args!("  infeasible on the UR5e, not executed: {violation}\n"))?;
+            }
+            Event::Answered { told, .. } => match told {
+                Told::Asked => {}
+                Told::Infeasible => wrote(out, format_args!("  told GLISp: infeasible (worse)\n"))?,
+                Told::IncumbentInfeasible => wrote(
+                    out,
+                    format_args!("  told GLISp: better (the best so far, θ_1, was infeasible)\n"),
+                )?,
+            },
+            Event::NoOptimizedTest => wrote(
+                out,
+                format_args!("no optimised test: every run was infeasible, θ* = θ_1 was stopped too\n"),
+            )?,
+            Event::Stopped { answers } => wrote(
+                out,
+                format_args!("\nend of input: stopped after {answers} answers; run the same command to resume\n"),
+            )?,
         }
         Ok(())
     }
 
-    /// Checks and executes one run (θ, or the static test's hold of the start pose for
-    /// `hold_s`) and writes its hand trace to `DIR/trace`.
-    fn execute(
-        &mut self,
-        theta: Option<&[f64]>,
-        hold_s: Option<f64>,
-        trace: &str,
-        out: &mut dyn Write,
-    ) -> anyhow::Result<SessionRun> {
-        let (th, theta) = match theta {
-            Some(th) => (th.to_vec(), Theta::from_slice(th)?),
-            // The hold ignores θ; the record says τ̄ = 1/hold.
-            None => (Vec::new(), Theta::from_slice(&crate::study::PAPER_LOWER)?),
-        };
-        let mut run = SessionRun {
-            theta: th,
-            executed: false,
-            infeasible: None,
-            missed_cycles: 0,
-            hand_malformed: 0,
-            hand_stale_cycles: 0,
-            hand_trace: None,
-        };
-        if hold_s.is_none() {
-            let (model, start, opts) = (self.model, self.robot.start_q, self.opts);
-            let check = runner::while_fed(&mut self.robot.ctrl, || {
-                runner::preflight(model, theta, &start, opts)
-            })?;
-            if let Some(v) = check? {
-                writeln!(out, "  infeasible on the UR5e, not executed: {v}")?;
-                run.infeasible = Some(v);
-                return Ok(run);
-            }
-        }
-        runner::move_to(&mut self.robot.ctrl, &self.robot.start_q, 0.5, self.opts)?;
-        let (hand, q0) = match self.hand {
-            LiveHand::Csv(h) => {
-                let q0 = h.first();
-                (HandInput::Csv(h), q0)
-            }
-            LiveHand::Udp(h) => {
-                writeln!(out, "  waiting for the hand (align it with the piece)…")?;
-                let ctrl = &mut self.robot.ctrl;
-                let q0 = h
-                    .wait_first(Duration::from_secs(30), &mut || runner::keep_alive(ctrl))?
-                    .quat;
-                (HandInput::Udp(h), q0)
-            }
-        };
-        let opts = RunOptions {
-            hold_s,
-            ..*self.opts
-        };
-        let rec = runner::execute(self.model, theta, &mut self.robot.ctrl, hand, &q0, &opts)?;
-        if run.theta.is_empty() {
-            run.theta = rec.theta.to_vec();
-        }
-        run.executed = true;
-        run.missed_cycles = rec.missed_cycles;
+    fn run_done(&mut self, kind: RunKind, rec: &mut RunRecord) -> Result<()> {
+        let mut guard = self.out.borrow_mut();
+        let out: &mut dyn Write = &mut **guard;
         if let Some(h) = rec.hand {
-            run.hand_malformed = h.malformed;
-            run.hand_stale_cycles = h.stale_cycles;
-            if h.malformed > 0 || h.stale_cycles > 0 {
-                writeln!(
+            if h.malformed > 0 || h.stale_cycles > 0 || h.foreign > 0 || h.backwards > 0 {
+                wrote(
                     out,
-                    "  hand: {} malformed datagrams, {} cycles on stale data (last goal held)",
-                    h.malformed, h.stale_cycles
+                    format_args!(
+                        "  hand: {} malformed datagrams, {} from other senders, {} with t going backwards, {} cycles on stale data (last goal held)\n",
+                        h.malformed, h.foreign, h.backwards, h.stale_cycles
+                    ),
                 )?;
             }
         }
         if rec.missed_cycles > 0 {
-            writeln!(out, "  control loop: {} missed cycles", rec.missed_cycles)?;
+            wrote(
+                out,
+                format_args!("  control loop: {} missed cycles\n", rec.missed_cycles),
+            )?;
         }
-        if let Some(why) = &rec.infeasible {
-            writeln!(out, "  stopped: {why}")?;
-            run.infeasible = Some(why.clone());
+        if let Some(v) = rec.feasibility.violation() {
+            wrote(out, format_args!("  stopped: {v}\n"))?;
         }
+        let trace = match kind {
+            RunKind::Static => "static.csv".to_string(),
+            RunKind::Iteration(_) => format!("runs/run-{:02}.csv", self.current_run),
+            RunKind::Optimized => "optimized.csv".to_string(),
+        };
         // A trace that cannot be written is reported, not fatal: the run's answer still counts.
-        let path = self.dir.join(trace);
+        let path = self.dir.join(&trace);
         let written = path
             .parent()
-            .map_or(Ok(()), std::fs::create_dir_all)
-            .map_err(anyhow::Error::from)
-            .and_then(|()| crate::trajcsv::write_trajectory(&path, &rec.hand_trajectory()));
+            .map_or(Ok(()), crate::files::create_dir_all)
+            .and_then(|()| crate::trace::write_trajectory(&path, &rec.hand_trajectory()));
         match written {
-            Ok(()) => run.hand_trace = Some(trace.to_string()),
-            Err(e) => writeln!(
+            Ok(()) => rec.hand_trace = Some(trace),
+            Err(e) => wrote(
                 out,
-                "  could not write the hand trace {}: {e:#}",
-                path.display()
+                format_args!("  could not write the hand trace {}: {e}\n", path.display()),
             )?,
         }
-        Ok(run)
+        Ok(())
+    }
+
+    fn checkpoint(&mut self, record: &SessionRecord) -> Result<()> {
+        record.save(&self.path)
     }
 }
 
-/// The ergonomics metrics of the static vs the optimised test, when both traces have hand
-/// positions (otherwise a note that says why: reported, not fatal).
-fn print_metrics(
-    out: &mut dyn Write,
-    args: &SessionArgs,
-    file: &SessionFile,
-) -> anyhow::Result<()> {
-    let trace = |r: &Option<SessionRun>| {
-        r.as_ref()
-            .and_then(|r| r.hand_trace.as_ref())
-            .map(|t| args.dir.join(t))
+/// Loads the session record of `cfg.dir`, checking a resume against `cfg`, or creates one.
+fn open_record(cfg: &SessionConfig, path: &Path, out: &mut dyn Write) -> Result<SessionRecord> {
+    let model = match &cfg.model {
+        None => crate::model::EMBEDDED_MODEL.to_string(),
+        Some(p) => crate::model::model_id(p)?,
     };
-    let (Some(s), Some(o)) = (trace(&file.static_test), trace(&file.optimized_test)) else {
-        writeln!(
-            out,
-            "no ergonomics metrics: the static or the optimised test has no hand trace"
-        )?;
-        return Ok(());
-    };
-    // Its errors name the file (no x,y,z columns, too few readings).
-    match crate::metrics::report_text(&s, &o, file.height_m, file.base_height_m) {
-        Ok(text) => write!(out, "\nergonomics, static vs optimised test:\n{text}")?,
-        Err(e) => writeln!(out, "no ergonomics metrics: {e:#}")?,
-    }
-    Ok(())
-}
-
-fn print_best(out: &mut dyn Write, opt: &Glisp) -> anyhow::Result<()> {
-    if let Some(b) = opt.best() {
-        writeln!(
-            out,
-            "θ* = [τ̄ {:.4}, k_s {:.3}, k_m {:.3}]",
-            b[0], b[1], b[2]
-        )?;
-    }
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::time::Instant;
-
-    /// Against the real-time simulator (its watchdog stops the program after 100 ms without
-    /// commands): unfed, the program stops; a slow check under `while_fed` and a late answer
-    /// under `prompt` keep it running.
-    #[test]
-    fn the_robot_is_kept_alive_while_the_session_waits() {
-        let model = crate::study::demo_model().unwrap();
-        let mut robot = runner::connect_sim(&model, false).unwrap();
-        runner::keep_alive(&mut robot.ctrl).unwrap();
-
-        let slow = runner::while_fed(&mut robot.ctrl, || {
-            std::thread::sleep(Duration::from_millis(400));
-            7
-        })
-        .unwrap();
-        assert_eq!(slow, 7);
-        // 300 cycles: past any state queued while the program still ran.
-        let alive = |ctrl: &mut ur_rtde::control::RobotControl| {
-            (0..300).all(|_| runner::keep_alive(ctrl).is_ok())
+    if let Some(mut rec) = SessionRecord::load(path)? {
+        if rec.participant != cfg.participant {
+            return Err(Error::file(
+                path,
+                0,
+                format!(
+                    "belongs to participant {:?}, not {:?}",
+                    rec.participant, cfg.participant
+                ),
+            ));
+        }
+        let mismatch = |field, stored: f64, given: f64| Error::Mismatch {
+            path: path.to_path_buf(),
+            field,
+            stored: stored.to_string(),
+            given: given.to_string(),
         };
-        assert!(alive(&mut robot.ctrl), "stopped during a fed 0.4 s check");
-
-        let (tx, rx) = std::sync::mpsc::channel();
-        let answer = std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(400));
-            tx.send("b".to_string()).unwrap();
-        });
-        let mut out = Vec::new();
-        let t0 = Instant::now();
-        let mut tick = || runner::keep_alive(&mut robot.ctrl);
-        let got = prompt(&rx, &mut out, "?", &[("b", "better")], &mut tick).unwrap();
-        answer.join().unwrap();
-        assert_eq!(got.as_deref(), Some("better"));
-        assert!(t0.elapsed() >= Duration::from_millis(350));
-        // The channel closed: end of input.
-        assert_eq!(
-            prompt(&rx, &mut out, "?", &[("b", "better")], &mut tick).unwrap(),
-            None
-        );
-        assert!(alive(&mut robot.ctrl), "stopped during a 0.4 s question");
-
-        // Unfed for 0.4 s, the watchdog stops the program.
-        std::thread::sleep(Duration::from_millis(400));
-        // (States queued while it still ran come first.)
-        let stopped = (0..1000).any(|_| runner::keep_alive(&mut robot.ctrl).is_err());
-        assert!(stopped, "the watchdog did not stop the program");
+        if rec.height_m != cfg.height_m {
+            return Err(mismatch("--height", rec.height_m, cfg.height_m));
+        }
+        if let Some(b) = cfg.base_height_m.filter(|b| *b != rec.base_height_m) {
+            return Err(mismatch("--base-height", rec.base_height_m, b));
+        }
+        let s = &rec.settings;
+        let given = ProtocolSettings {
+            budget: cfg.budget.unwrap_or(s.budget),
+            initial: cfg.initial.unwrap_or(s.initial),
+            seed: cfg.seed.unwrap_or(s.seed),
+            static_s: cfg.static_s.or(s.static_s),
+            model: Some(model),
+        };
+        rec.check_resume(path, &given)?;
+        // A migrated record learns what it did not say.
+        rec.settings.static_s = given.static_s.or(Some(protocol::DEFAULT_STATIC_S));
+        rec.settings.model = given.model;
+        wrote(
+            out,
+            format_args!(
+                "resuming {} after {} answers\n",
+                path.display(),
+                rec.answers.len()
+            ),
+        )?;
+        return Ok(rec);
     }
+    let settings = ProtocolSettings {
+        budget: cfg.budget.unwrap_or(15),
+        initial: cfg.initial.unwrap_or(6),
+        seed: cfg.seed.unwrap_or(0),
+        static_s: Some(cfg.static_s.unwrap_or(protocol::DEFAULT_STATIC_S)),
+        model: Some(model),
+    };
+    let rec = SessionRecord::new(
+        &cfg.participant,
+        cfg.height_m,
+        cfg.base_height_m.unwrap_or(0.0),
+        settings,
+    )?;
+    rec.save(path)?;
+    Ok(rec)
+}
+
+/// Runs (or resumes) a session: answers come from `input` (see [`lines`]), progress and
+/// questions go to `out`.
+pub fn run(
+    cfg: &SessionConfig,
+    input: &Receiver<String>,
+    out: &mut dyn Write,
+) -> Result<SessionEnd> {
+    check_height("--height", cfg.height_m)?;
+    if let Some(s) = cfg.static_s {
+        check_range("--static-seconds", s, 1.0, 600.0, " s")?;
+    }
+    check_range("--hand-timeout", cfg.hand_timeout_s, 0.001, 60.0, " s")?;
+    if matches!(cfg.hand, HandSpec::Virtual) {
+        return Err(Error::invalid(
+            "--hand",
+            "virtual",
+            "the virtual operator is the demo's; a session needs csv:FILE or udp:HOST:PORT",
+        ));
+    }
+    crate::files::create_dir_all(&cfg.dir)?;
+    let _lock = crate::files::Lock::acquire(&cfg.dir)?;
+    let path = cfg.dir.join("session.json");
+    let model = match &cfg.model {
+        None => crate::model::demo_model()?,
+        Some(p) => crate::model::load_model(p)?,
+    };
+    let mut rec = open_record(cfg, &path, out)?;
+    let opt = Glisp::from_value(rec.glis.clone())
+        .map_err(|e| Error::glis(format!("{}: the optimiser state", path.display()), e))?;
+    if opt.is_done() && (rec.optimized_test.is_some() || !rec.with_tests) {
+        wrote(out, format_args!("the session is complete\n"))?;
+        return Ok(SessionEnd {
+            outcome: Outcome::Complete,
+            record: rec,
+        });
+    }
+    if !rec.with_tests {
+        wrote(
+            out,
+            format_args!("this session started without a static test: no static / optimised test, no metrics\n"),
+        )?;
+    }
+    let lockstep = matches!(cfg.robot, RobotTarget::Sim { lockstep: true });
+    let cell_cfg = CellConfig {
+        idle_sleep: lockstep.then_some(Duration::from_millis(1)),
+        ..CellConfig::default()
+    };
+    let mut cell = match &cfg.robot {
+        RobotTarget::Sim { lockstep } => Cell::simulated(model, *lockstep, cell_cfg)?,
+        RobotTarget::Host(h) => Cell::robot(h, 30004, 30003, model, cell_cfg)?,
+    };
+    let mut hand: Box<dyn HandSource> = match &cfg.hand {
+        HandSpec::Csv(p) => Box::new(CsvHand::read(p)?),
+        HandSpec::Udp { bind, from } => Box::new(UdpHand::bind(
+            bind,
+            *from,
+            Duration::from_secs_f64(cfg.hand_timeout_s),
+            Duration::from_secs(30),
+        )?),
+        HandSpec::Virtual => return Err(Error::Runtime("no hand source".into())),
+    };
+    let live_hand = hand.is_live();
+    let shared = RefCell::new(out);
+    let mut observer = Folder {
+        dir: &cfg.dir,
+        path: path.clone(),
+        out: &shared,
+        live_hand,
+        next_run: rec.runs.len() + 1,
+        current_run: 0,
+    };
+    let mut answerer = Terminal {
+        input,
+        out: &shared,
+    };
+    let mut exec = CellExecutor {
+        cell: &mut cell,
+        hand: hand.as_mut(),
+    };
+    let outcome = protocol::run(&mut rec, &mut exec, &mut answerer, &mut observer)?;
+    Ok(SessionEnd {
+        outcome,
+        record: rec,
+    })
 }

@@ -1,29 +1,16 @@
-//! The simulated study of `copaint demo`: for each virtual participant, the static test, the
-//! GLISp loop of N runs (each a real execution on the simulated UR5e, answered by the virtual
-//! operator from what happened), and the ergonomics metrics of the static vs the optimised test.
-//!
-//! Algorithm 1 of the paper, with the C-GLISp extension: before a candidate is executed the
-//! UR5e kinematics check runs on its nominal rollout; an infeasible candidate is told to GLISp
-//! as infeasible (and *worse*) without being executed. A run that breaks a limit while it
-//! executes (the operator's hand can push the piece further than the nominal path) is stopped
-//! and told as infeasible too.
+//! The simulated study of `copaint demo`: for each virtual participant, [`crate::protocol`]'s
+//! procedure (static test, the GLISp runs — each a real execution on the simulated UR5e,
+//! answered by the virtual operator from what happened — and the optimised test), then the
+//! ergonomics metrics of the static vs the optimised test.
 
-use crate::operator::{judge, CostWeights, Participant, RunCost, Scene, Verdict, VirtualOperator};
-use crate::runner::{self, HandInput, RunOptions, RunRecord};
-use anyhow::Context;
-use dmps::{CartesianDmp, Theta};
-use glis::{Answer, Bounds, Glisp, Preference, Settings};
-use nalgebra::Isometry3;
+use crate::cell::{Cell, CellConfig};
+use crate::error::{Error, Result};
+use crate::operator::{CostWeights, Participant, RunCost, Scene, VirtualHand};
+use crate::protocol::{self, Answerer, CellExecutor, Event, Observer, RunKind};
+use crate::record::{ProtocolSettings, RunRecord, SessionRecord, TrajSample};
+use glis::{Answer, Preference};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
-
-/// The taught c-shaped demonstration shipped with the CLI (8 s at 500 Hz).
-pub const DEMO_CSV: &str = include_str!("../data/c_shape_demo.csv");
-
-/// The paper's bounds of θ = [τ̄, k_s, k_m].
-pub const PAPER_LOWER: [f64; 3] = [0.02, 0.3, 1.0];
-/// The paper's upper bounds of θ.
-pub const PAPER_UPPER: [f64; 3] = [0.1, 0.7, 1.5];
 
 /// Settings of a simulated study.
 #[derive(Debug, Clone)]
@@ -72,16 +59,17 @@ pub struct IterationReport {
     /// θ = [τ̄, k_s, k_m].
     pub theta: Vec<f64>,
     /// The answer when it was compared with the incumbent (`null` for the first set).
-    pub answer: Option<Verdict>,
+    pub answer: Option<Preference>,
     /// Whether it was feasible (kinematics check before, and limits during the run).
     pub feasible: bool,
     /// Why it was infeasible.
-    pub infeasible_reason: Option<String>,
+    pub violation: Option<crate::feasibility::Violation>,
     /// Whether it was executed on the robot.
     pub executed: bool,
     /// Painted fraction of the run (0 when not executed).
     pub painted_fraction: f64,
-    /// The virtual operator's latent cost (lower is better; `null` when not executed).
+    /// The virtual operator's latent cost (lower is better; `null` when not executed or
+    /// stopped).
     pub latent_cost: Option<f64>,
     /// θ* after this answer.
     pub best: Vec<f64>,
@@ -138,7 +126,7 @@ pub struct ParticipantReport {
     pub opt_xi: Vec<f64>,
     /// The robot trajectory of the optimised test.
     #[serde(skip)]
-    pub trajectory: Vec<runner::TrajSample>,
+    pub trajectory: Vec<TrajSample>,
 }
 
 /// The whole study.
@@ -152,42 +140,12 @@ pub struct StudyReport {
     pub initial: usize,
     /// Seed.
     pub seed: u64,
-    /// Runs executed on the simulated robot.
+    /// Runs executed on the simulated robot (static, optimiser and optimised tests).
     pub runs_executed: usize,
-    /// Simulated robot time (s).
+    /// Simulated robot time of those runs (s).
     pub robot_time_s: f64,
     /// Wall-clock time (s).
     pub wall_s: f64,
-}
-
-/// Where the demo places the taught path in the UR5e's workspace: a translation of the
-/// demonstration (m, base frame). The shared c-shaped demonstration starts at
-/// (0.712, 0.4, 0.712), beyond the UR5e's reach with that orientation, and elsewhere its path
-/// grazes the wrist and elbow singularities. This translation was chosen by a grid search
-/// (0.1 m steps) over the analytic IK: the whole path, and the path tilted by ±0.5 rad about
-/// the base x and z axes (what the hand can ask for), stays reachable, and at the fastest
-/// θ (T = 10 s) the peak joint speed and acceleration stay below 17 % of the UR5e limits.
-pub const DEMO_PLACEMENT_M: [f64; 3] = [-0.7, 0.3, -0.2];
-
-/// Learns the embedded demonstration, placed by [`DEMO_PLACEMENT_M`], with the default fit.
-pub fn demo_model() -> anyhow::Result<CartesianDmp> {
-    let traj = crate::trajcsv::parse_trajectory(
-        std::path::Path::new("c_shape_demo.csv"),
-        DEMO_CSV.as_bytes(),
-    )?;
-    let mut pos = traj.pos.context("the embedded demo has no positions")?;
-    for p in &mut pos {
-        for (v, d) in p.iter_mut().zip(DEMO_PLACEMENT_M) {
-            *v += d;
-        }
-    }
-    let quat = traj.quat.context("the embedded demo has no quaternions")?;
-    let demo = dmps::Demonstration::from_xyzw(&traj.t, &pos, &quat)?;
-    Ok(CartesianDmp::learn(
-        &demo,
-        &dmps::LearnSettings::default(),
-        dmps::DmpSettings::default(),
-    )?)
 }
 
 /// What a progress display is told.
@@ -201,255 +159,160 @@ pub trait Progress {
 }
 
 /// No progress display.
-#[cfg(test)]
 pub struct Silent;
 
-#[cfg(test)]
 impl Progress for Silent {
     fn participant(&mut self, _id: &str, _runs: usize) {}
     fn run_done(&mut self, _message: &str) {}
     fn participant_done(&mut self, _message: &str) {}
 }
 
-struct Executed {
-    cost: RunCost,
-    record: RunRecord,
-    operator: VirtualOperator,
+/// The virtual operator's answers: the latent costs of the two runs it lived through,
+/// compared within the band, with optional answer noise.
+struct VirtualAnswers<'a, R: Rng> {
+    band: f64,
+    noise: f64,
+    rng: &'a mut R,
 }
 
-fn run_virtual(
-    robot: &mut runner::Robot,
-    model: &CartesianDmp,
-    theta: Theta,
-    p: &Participant,
-    cfg: &StudyConfig,
-    hold_s: Option<f64>,
-) -> anyhow::Result<Executed> {
-    let opts = RunOptions {
-        hold_s,
-        ..RunOptions::default()
-    };
-    runner::move_to(&mut robot.ctrl, &robot.start_q, 1.0, &opts)?;
-    let duration = hold_s.unwrap_or(1.0 / theta.tau_bar);
-    let (p0, _) = model.start_goal_position();
-    let (q0, _) = model.start_goal_orientation();
-    let start = Isometry3::from_parts(p0.into(), q0);
-    let mut op = VirtualOperator::new(p.clone(), cfg.scene, cfg.weights, &start, duration);
-    let q0_hand = op.initial_hand();
-    let record = runner::execute(
-        model,
-        theta,
-        &mut robot.ctrl,
-        HandInput::Virtual(&mut op),
-        &q0_hand,
-        &opts,
-    )?;
-    Ok(Executed {
-        cost: op.cost(),
-        record,
-        operator: op,
-    })
+impl<R: Rng> Answerer for VirtualAnswers<'_, R> {
+    fn answer(
+        &mut self,
+        candidate: &RunRecord,
+        incumbent: Option<&RunRecord>,
+        _keep_alive: &mut dyn FnMut() -> Result<()>,
+    ) -> Result<Option<Answer>> {
+        let cost = |r: Option<&RunRecord>| r.and_then(|r| r.latent_cost).map(|c| c.total);
+        let (Some(cc), Some(ic)) = (cost(Some(candidate)), cost(incumbent)) else {
+            return Err(Error::Runtime("a virtual run without a latent cost".into()));
+        };
+        let noise = if self.noise > 0.0 {
+            self.noise * gaussian(self.rng)
+        } else {
+            0.0
+        };
+        Ok(Some(Answer::new(Preference::from_values(
+            cc + noise,
+            ic,
+            self.band,
+        ))))
+    }
 }
 
-fn to_metrics(op: &VirtualOperator) -> Vec<ergo_metrics::HandSample> {
-    op.samples()
+/// The demo's observer: progress messages and θ* after each answer.
+struct DemoObserver<'a> {
+    progress: &'a mut dyn Progress,
+    bests: Vec<Vec<f64>>,
+}
+
+impl Observer for DemoObserver<'_> {
+    fn event(&mut self, event: Event<'_>) -> Result<()> {
+        match event {
+            Event::NotExecuted { .. } => self.progress.run_done("infeasible (not executed)"),
+            Event::Answered { best, .. } => self.bests.push(best.to_vec()),
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn run_done(&mut self, kind: RunKind, r: &mut RunRecord) -> Result<()> {
+        let msg = match (kind, r.latent_cost) {
+            (RunKind::Static, _) => "static test".to_string(),
+            (RunKind::Optimized, _) => "optimised test".to_string(),
+            _ if !r.is_feasible() => "stopped: limit reached".to_string(),
+            (_, Some(c)) => format!("θ = {} cost {:.3}", crate::theta::format(&r.theta), c.total),
+            (_, None) => "done".to_string(),
+        };
+        self.progress.run_done(&msg);
+        Ok(())
+    }
+
+    fn checkpoint(&mut self, _record: &SessionRecord) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The virtual participant's hand samples of a run, for the metrics.
+fn hand_samples(r: &RunRecord) -> Vec<ergo_metrics::HandSample> {
+    r.hand_readings
         .iter()
-        .map(|s| ergo_metrics::HandSample::new(s.t, [s.pos.x, s.pos.y, s.pos.z]))
+        .filter_map(|s| s.pos.map(|p| ergo_metrics::HandSample::new(s.t, p)))
         .collect()
 }
 
+/// A fresh session record for a participant of the study.
+fn new_record(p: &Participant, cfg: &StudyConfig, seed: u64) -> Result<SessionRecord> {
+    SessionRecord::new(
+        &p.id,
+        p.height_m,
+        cfg.scene.base_height_m,
+        ProtocolSettings {
+            budget: cfg.budget,
+            initial: cfg.initial,
+            seed,
+            static_s: Some(p.pace_s),
+            model: Some(crate::model::EMBEDDED_MODEL.into()),
+        },
+    )
+}
+
 /// Runs the whole simulated study.
-pub fn run_study(cfg: &StudyConfig, progress: &mut dyn Progress) -> anyhow::Result<StudyReport> {
+pub fn run_study(cfg: &StudyConfig, progress: &mut dyn Progress) -> Result<StudyReport> {
     let wall = std::time::Instant::now();
-    let model = demo_model()?;
-    let mut robot = runner::connect_sim(&model, true)?;
-    let bounds = Bounds::new(PAPER_LOWER.to_vec(), PAPER_UPPER.to_vec())?;
+    let model = crate::model::demo_model()?;
+    let cell_cfg = CellConfig {
+        move_speed: 1.0,
+        feed_while_checking: false,
+        ..CellConfig::default()
+    };
+    let mut cell = Cell::simulated(model, true, cell_cfg)?;
     let mut participants = Vec::new();
-    let mut runs_executed = 0;
-    let mut robot_time_s = 0.0;
+    let (mut runs_executed, mut robot_time_s) = (0, 0.0);
     let mut noise_rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed);
     for (pi, p) in cfg.participants.iter().enumerate() {
         let t_part = std::time::Instant::now();
         progress.participant(&p.id, cfg.budget + 2);
-        let still = Theta {
-            tau_bar: 1.0 / p.pace_s,
-            k_s: 0.0,
-            k_m: 1.0,
+        let seed = if cfg.seed_per_participant {
+            cfg.seed.wrapping_add(pi as u64)
+        } else {
+            cfg.seed
         };
-        let static_run = run_virtual(&mut robot, &model, still, p, cfg, Some(p.pace_s))?;
-        runs_executed += 1;
-        robot_time_s += static_run.record.duration_s;
-        progress.run_done("static test");
-
-        let settings = Settings {
-            budget: cfg.budget,
-            initial: Some(cfg.initial),
-            seed: if cfg.seed_per_participant {
-                cfg.seed.wrapping_add(pi as u64)
-            } else {
-                cfg.seed
-            },
-            ..Settings::default()
+        let mut rec = new_record(p, cfg, seed)?;
+        let mut hand = VirtualHand::new(p.clone(), cfg.scene, cfg.weights);
+        let mut obs = DemoObserver {
+            progress,
+            bests: Vec::new(),
         };
-        let mut opt = Glisp::new(bounds.clone(), settings)?;
-        // Latent cost of every tested sample (None: infeasible, not executed or stopped).
-        let mut costs: Vec<Option<(f64, f64)>> = Vec::new();
-        let mut iterations: Vec<IterationReport> = Vec::new();
-        let evaluate = |theta_v: &[f64],
-                        robot: &mut runner::Robot,
-                        progress: &mut dyn Progress|
-         -> anyhow::Result<(IterationReport, Option<(f64, f64)>)> {
-            let theta = Theta::from_slice(theta_v)?;
-            let mut it = IterationReport {
-                theta: theta_v.to_vec(),
-                answer: None,
-                feasible: true,
-                infeasible_reason: None,
-                executed: false,
-                painted_fraction: 0.0,
-                latent_cost: None,
-                best: Vec::new(),
-                missed_cycles: 0,
-            };
-            let opts = RunOptions::default();
-            if let Some(v) = runner::preflight(&model, theta, &robot.start_q, &opts)? {
-                it.feasible = false;
-                it.infeasible_reason = Some(format!("kinematics check: {v}"));
-                progress.run_done("infeasible (not executed)");
-                return Ok((it, None));
-            }
-            let ex = run_virtual(robot, &model, theta, p, cfg, None)?;
-            it.executed = true;
-            it.missed_cycles = ex.record.missed_cycles;
-            it.painted_fraction = ex.cost.painted_fraction;
-            if let Some(why) = &ex.record.infeasible {
-                it.feasible = false;
-                it.infeasible_reason = Some(format!("stopped during the run: {why}"));
-                progress.run_done("stopped: limit reached");
-                return Ok((it, None));
-            }
-            it.latent_cost = Some(ex.cost.total);
-            progress.run_done(&format!(
-                "θ = [{:.3}, {:.2}, {:.2}] cost {:.3}",
-                theta_v[0], theta_v[1], theta_v[2], ex.cost.total
-            ));
-            Ok((it, Some((ex.cost.total, ex.record.duration_s))))
+        let mut answers = VirtualAnswers {
+            band: cfg.band,
+            noise: cfg.noise,
+            rng: &mut noise_rng,
         };
-        while !opt.is_done() {
-            let q = opt.ask()?;
-            if costs.is_empty() {
-                // The first comparison is θ1 vs θ2: run the incumbent θ1 first.
-                let (it, c) = evaluate(&q.incumbent, &mut robot, progress)?;
-                if c.is_none() {
-                    opt.mark_incumbent_infeasible()?;
-                }
-                iterations.push(it);
-                costs.push(c);
-            }
-            let (mut it, c) = evaluate(&q.candidate, &mut robot, progress)?;
-            let inc_cost = opt
-                .best_index()
-                .and_then(|i| costs.get(i).copied().flatten())
-                .or_else(|| costs.first().copied().flatten());
-            let (verdict, answer) = match (c, inc_cost) {
-                (None, _) => (Verdict::Worse, Answer::new(Preference::Worse).infeasible()),
-                (Some((cc, _)), Some((ic, _))) => {
-                    let noise = if cfg.noise > 0.0 {
-                        cfg.noise * gaussian(&mut noise_rng)
-                    } else {
-                        0.0
-                    };
-                    let v = judge(cc, ic, cfg.band, noise);
-                    (v, Answer::new(verdict_to_pref(v)))
-                }
-                // The incumbent was infeasible: any feasible run is better.
-                (Some(_), None) => (Verdict::Better, Answer::new(Preference::Better)),
-            };
-            opt.tell(answer)?;
-            it.answer = Some(verdict);
-            if let Some(c) = c {
-                robot_time_s += c.1;
-                runs_executed += 1;
-            }
-            costs.push(c);
-            it.best = opt.best().map(<[f64]>::to_vec).unwrap_or_default();
-            iterations.push(it);
-        }
-        if let (Some(first), Some(best)) = (iterations.first_mut(), opt.history().first()) {
-            first.best = best.incumbent.clone();
-        }
-        let theta_star = opt
-            .best()
-            .map(<[f64]>::to_vec)
-            .context("GLISp has no best")?;
-        // The optimised test: θ* once more, recorded for the metrics.
-        let opt_run = run_virtual(
-            &mut robot,
-            &model,
-            Theta::from_slice(&theta_star)?,
-            p,
-            cfg,
-            None,
-        )?;
-        runs_executed += 1;
-        robot_time_s += opt_run.record.duration_s;
-        progress.run_done("optimised test");
-
-        let subject =
-            ergo_metrics::Subject::new(p.height_m).with_base_height(cfg.scene.base_height_m);
-        let static_s = to_metrics(&static_run.operator);
-        let opt_s = to_metrics(&opt_run.operator);
-        let report = ergo_metrics::Report::compute(
-            &static_s,
-            &opt_s,
-            &subject,
-            &ergo_metrics::Settings::default(),
-        )
-        .with_context(|| format!("ergonomics metrics of {}", p.id))?;
-        let h_s = report.shoulder_height_m;
-        let xi = |s: &[ergo_metrics::HandSample]| -> Vec<f64> {
-            s.iter()
-                .map(|s| (s.z_m + cfg.scene.base_height_m) / h_s)
-                .collect()
+        let mut exec = CellExecutor {
+            cell: &mut cell,
+            hand: &mut hand,
         };
-        let n_init = cfg.initial.min(costs.len());
-        let best_initial_cost = costs[..n_init]
+        protocol::run(&mut rec, &mut exec, &mut answers, &mut obs)?;
+        let bests = obs.bests;
+        for r in rec
+            .static_test
             .iter()
-            .flatten()
-            .map(|c| c.0)
-            .fold(f64::INFINITY, f64::min);
+            .chain(&rec.runs)
+            .chain(&rec.optimized_test)
+            .filter(|r| r.executed)
+        {
+            runs_executed += 1;
+            robot_time_s += r.cycles as f64 / cell.config().rate_hz;
+        }
+        let report = participant_report(p, cfg, rec, &bests, t_part.elapsed().as_secs_f64())?;
         progress.participant_done(&format!(
-            "{}: θ* = [{:.3}, {:.2}, {:.2}], λx = {:.0} %, λz = {:.0} %",
+            "{}: θ* = {}, λx = {:.0} %, λz = {:.0} %",
             p.id,
-            theta_star[0],
-            theta_star[1],
-            theta_star[2],
+            crate::theta::format(&report.theta_star),
             100.0 * report.lambda_x,
             100.0 * report.lambda_z
         ));
-        participants.push(ParticipantReport {
-            id: p.id.clone(),
-            height_m: p.height_m,
-            pace_s: p.pace_s,
-            iterations,
-            theta_star,
-            lambda_x: report.lambda_x,
-            lambda_z: report.lambda_z,
-            xi: report.xi,
-            clusters: report.clusters.clone(),
-            lateral_improved: report.lateral_improved,
-            overhead_improved: report.overhead_improved,
-            static_cost: static_run.cost,
-            optimized_cost: opt_run.cost,
-            best_initial_cost,
-            painted_fraction: opt_run.cost.painted_fraction,
-            wall_s: t_part.elapsed().as_secs_f64(),
-            static_x: static_s.iter().map(|s| s.x_m).collect(),
-            opt_x: opt_s.iter().map(|s| s.x_m).collect(),
-            static_xi: xi(&static_s),
-            opt_xi: xi(&opt_s),
-            trajectory: opt_run.record.trajectory,
-        });
+        participants.push(report);
     }
     Ok(StudyReport {
         participants,
@@ -462,12 +325,92 @@ pub fn run_study(cfg: &StudyConfig, progress: &mut dyn Progress) -> anyhow::Resu
     })
 }
 
-fn verdict_to_pref(v: Verdict) -> Preference {
-    match v {
-        Verdict::Better => Preference::Better,
-        Verdict::Same => Preference::Same,
-        Verdict::Worse => Preference::Worse,
+fn participant_report(
+    p: &Participant,
+    cfg: &StudyConfig,
+    rec: SessionRecord,
+    bests: &[Vec<f64>],
+    wall_s: f64,
+) -> Result<ParticipantReport> {
+    let missing = |what: &str| Error::Runtime(format!("{}: no {what}", p.id));
+    let static_run = rec.static_test.ok_or_else(|| missing("static test"))?;
+    let opt_run = rec
+        .optimized_test
+        .ok_or_else(|| missing("optimised test"))?;
+    let static_cost = static_run
+        .latent_cost
+        .ok_or_else(|| missing("static cost"))?;
+    let optimized_cost = opt_run
+        .latent_cost
+        .ok_or_else(|| missing("optimised cost"))?;
+    let theta_star = opt_run.theta.to_vec();
+    let mut iterations: Vec<IterationReport> = Vec::with_capacity(rec.runs.len());
+    for (k, r) in rec.runs.iter().enumerate() {
+        // runs[0] is θ_1 (no answer, θ* = θ_1); runs[k] answers[k − 1].
+        let answer = k.checked_sub(1).and_then(|i| rec.answers.get(i).copied());
+        let best = match k.checked_sub(1) {
+            None => r.theta.to_vec(),
+            Some(i) => bests.get(i).cloned().unwrap_or_default(),
+        };
+        iterations.push(IterationReport {
+            theta: r.theta.to_vec(),
+            answer,
+            feasible: r.is_feasible(),
+            violation: r.feasibility.violation().cloned(),
+            executed: r.executed,
+            painted_fraction: r.latent_cost.map_or(0.0, |c| c.painted_fraction),
+            latent_cost: r.latent_cost.filter(|_| r.is_feasible()).map(|c| c.total),
+            best,
+            missed_cycles: r.missed_cycles,
+        });
     }
+    let subject = ergo_metrics::Subject {
+        height_m: p.height_m,
+        head_height_m: cfg.scene.head_height_m,
+        base_height_m: cfg.scene.base_height_m,
+    };
+    let static_s = hand_samples(&static_run);
+    let opt_s = hand_samples(&opt_run);
+    let metrics_err = |source| Error::Metrics {
+        context: format!("ergonomics metrics of {}", p.id),
+        source,
+    };
+    let report = ergo_metrics::Report::compute(
+        &static_s,
+        &opt_s,
+        &subject,
+        &ergo_metrics::Settings::default(),
+    )
+    .map_err(metrics_err)?;
+    let xi = |s: &[ergo_metrics::HandSample], r| ergo_metrics::xi_series(s, r, &subject);
+    let n_init = cfg.initial.min(iterations.len());
+    let best_initial_cost = iterations[..n_init]
+        .iter()
+        .filter_map(|it| it.latent_cost)
+        .fold(f64::INFINITY, f64::min);
+    Ok(ParticipantReport {
+        id: p.id.clone(),
+        height_m: p.height_m,
+        pace_s: p.pace_s,
+        iterations,
+        theta_star,
+        lambda_x: report.lambda_x,
+        lambda_z: report.lambda_z,
+        xi: report.xi,
+        clusters: report.clusters.clone(),
+        lateral_improved: report.lateral_improved,
+        overhead_improved: report.overhead_improved,
+        static_cost,
+        optimized_cost,
+        best_initial_cost,
+        painted_fraction: optimized_cost.painted_fraction,
+        wall_s,
+        static_x: static_s.iter().map(|s| s.x_m).collect(),
+        opt_x: opt_s.iter().map(|s| s.x_m).collect(),
+        static_xi: xi(&static_s, ergo_metrics::Recording::Static).map_err(metrics_err)?,
+        opt_xi: xi(&opt_s, ergo_metrics::Recording::Optimized).map_err(metrics_err)?,
+        trajectory: opt_run.trajectory,
+    })
 }
 
 /// A standard normal sample (Box–Muller).

@@ -42,7 +42,16 @@ fn s(p: &Path) -> &str {
 fn learn(dir: &Path, extra: &[&str]) -> PathBuf {
     let model = dir.join("model.json");
     let demo = shared_demo();
-    let mut args = vec!["dmp", "learn", "--demo", s(&demo), "-o", s(&model)];
+    let mut args = vec![
+        "dmp",
+        "learn",
+        "--place",
+        "0,0,0",
+        "--demo",
+        s(&demo),
+        "-o",
+        s(&model),
+    ];
     args.extend_from_slice(extra);
     let o = copaint(&args);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -117,7 +126,8 @@ fn a_hand_trace_turns_the_goal() {
     )
     .unwrap();
     let traj = dir.path().join("traj.csv");
-    let o = rollout(&model, &["--hand", s(&hand)], &traj);
+    let spec = format!("csv:{}", s(&hand));
+    let o = rollout(&model, &["--hand", &spec], &traj);
     assert!(o.status.success(), "{}", stderr(&o));
     let (_, out) = rows(&traj);
     let (_, demo) = rows(&shared_demo());
@@ -248,9 +258,48 @@ fn bad_rollout_arguments_are_reported() {
     expect_error_output(rollout(&model, &["--rate", "0"], &traj), &["--rate"]);
     let hand = dir.path().join("hand.csv");
     std::fs::write(&hand, "t,qx,qy,qz,qw\n0,0,0,0,1\n1,0,0,0.5,1\n").unwrap();
+    let spec = format!("csv:{}", s(&hand));
     expect_error_output(
-        rollout(&model, &["--hand", s(&hand)], &traj),
+        rollout(&model, &["--hand", &spec], &traj),
         &["hand.csv:3", "norm"],
+    );
+    // Sizes that would allocate terabytes are refused before anything is computed.
+    expect_error_output(
+        rollout(&model, &["--rate", "1e9"], &traj),
+        &["--rate", "10000"],
+    );
+    expect_error_output(
+        rollout(&model, &["--theta", "1e-300,0.5,1.2"], &traj),
+        &["--theta", "τ̄ must be in"],
+    );
+    // The one --hand syntax: a bare path is not a hand source.
+    expect_error_output(rollout(&model, &["--hand", s(&hand)], &traj), &["csv:FILE"]);
+    // An output that is the input is refused, and the input is left as it was.
+    let before = std::fs::read(&model).unwrap();
+    expect_error_output(rollout(&model, &[], &model), &["is the input"]);
+    assert_eq!(std::fs::read(&model).unwrap(), before);
+    let demo_copy = dir.path().join("demo.csv");
+    std::fs::copy(shared_demo(), &demo_copy).unwrap();
+    expect_error(
+        &["dmp", "learn", "--demo", s(&demo_copy), "-o", s(&demo_copy)],
+        &["is the input"],
+    );
+    assert_eq!(
+        std::fs::read(&demo_copy).unwrap(),
+        std::fs::read(shared_demo()).unwrap()
+    );
+    expect_error(
+        &[
+            "dmp",
+            "learn",
+            "--place",
+            "1,2",
+            "--demo",
+            s(&demo_copy),
+            "-o",
+            s(&traj),
+        ],
+        &["--place", "three values"],
     );
     let broken = dir.path().join("broken.json");
     std::fs::write(&broken, "{\"format_version\": 1,\n \"weights\": 3}").unwrap();

@@ -218,7 +218,9 @@ fn errors_name_file_line_and_column() {
     let e = metrics_fails(&s, &bad, &h);
     assert!(e.contains("bad.csv:1") && e.contains("x,y,z"), "{e}");
     let e = metrics_fails(&s, &o, &["--height", "0.3"]);
-    assert!(e.contains("not above the head height"), "{e}");
+    assert!(e.contains("[1.0, 2.5] m"), "{e}");
+    let e = metrics_fails(&s, &o, &["--height", "180"]);
+    assert!(e.contains("did you give centimetres?"), "{e}");
     let flat = d.path().join("flat.csv");
     std::fs::write(&flat, "t,x,y,z\n0,0.1,0,1\n1,0.1,0,1.1\n2,0.1,0,1.2\n").unwrap();
     let e = metrics_fails(&flat, &o, &h);

@@ -230,3 +230,60 @@ fn init_rejects_bad_bounds_and_names() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A second writer while the state file is locked gets "in use by process N" and changes
+/// nothing; `tell --iteration K` refuses an answer meant for another query; what `ask`
+/// prints is what `--theta` accepts.
+#[test]
+fn concurrent_and_misdirected_answers_change_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.json");
+    let p = path.to_str().unwrap();
+    init(&path, "6");
+    let q = ok_json(&["pbo", "ask", "--state", p, "--json"]);
+    let k = q["iteration"].as_u64().unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let held = copaint::files::Lock::acquire(&path).unwrap();
+    let err = fails(&["pbo", "tell", "--state", p, "better"]);
+    assert!(
+        err.contains(&format!("in use by process {}", std::process::id())),
+        "{err}"
+    );
+    drop(held);
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    let other = (k + 1).to_string();
+    let err = fails(&["pbo", "tell", "--state", p, "--iteration", &other, "better"]);
+    assert!(
+        err.contains(&format!("the pending query is iteration {k}")),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    let out = copaint(&[
+        "pbo",
+        "tell",
+        "--state",
+        p,
+        "--iteration",
+        &k.to_string(),
+        "better",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The text of `ask` carries θ as `--theta` takes it.
+    let out = copaint(&["pbo", "ask", "--state", p]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let theta = text
+        .split("test   ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .unwrap();
+    let th = copaint::theta::parse(theta).unwrap();
+    let q = ok_json(&["pbo", "ask", "--state", p, "--json"]);
+    assert_eq!(
+        copaint::theta::to_array(th).to_vec(),
+        floats(&q["candidate"])
+    );
+}

@@ -37,7 +37,7 @@ fn placed_demo(dir: &Path, name: &str, off: [f64; 3]) -> PathBuf {
 fn learn(dir: &Path, demo: &Path, name: &str) -> PathBuf {
     let model = dir.join(name);
     let out = Command::new(BIN)
-        .args(["dmp", "learn", "--demo"])
+        .args(["dmp", "learn", "--place", "0,0,0", "--demo"])
         .arg(demo)
         .arg("-o")
         .arg(&model)
@@ -147,7 +147,8 @@ fn robot_run_with_udp_hand_counts_malformed_and_stale_data_and_completes() {
             let _ = tx.send(reading(k as f64 * 0.005).as_bytes());
             // Early in the run (a lockstep run lasts ≥ 0.25 s of wall time: 25 000 loopback
             // round trips), the camera drops out for 5× the hand timeout: the goal is held.
-            let pause = if k == 5 { 100 } else { 5 };
+            // (Also later, in case the run began after the first pause.)
+            let pause = if [5, 60, 120].contains(&k) { 100 } else { 5 };
             std::thread::sleep(Duration::from_millis(pause));
         }
         // Then the camera goes silent: the rest of the run (if any) holds the last goal.
@@ -237,4 +238,38 @@ fn robot_run_refuses_an_infeasible_theta_before_moving() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("not reachable"), "{err}");
+}
+
+/// A new user's first steps: the shipped demo learned as it is is placed in the UR5e's
+/// reach (and says so), and runs on the simulator.
+#[test]
+fn the_shipped_demo_learned_as_shipped_runs_on_the_simulator() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("m.json");
+    let out = Command::new(BIN)
+        .args(["dmp", "learn", "--demo"])
+        .arg(shared_demo())
+        .arg("-o")
+        .arg(&model)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("placed by -0.7,0.3,-0.2"), "{stdout}");
+    let out = Command::new(BIN)
+        .args(["robot", "run", "--sim", "--lockstep", "--model"])
+        .arg(&model)
+        .args(["--theta", "0.1,0.5,1.2", "--hand", "virtual"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("completed"));
 }

@@ -96,37 +96,44 @@ fn answers_saved(dir: &Path) -> usize {
         .unwrap_or(0)
 }
 
-fn finish(mut child: Child, answers: &[&str]) -> String {
+fn finish(child: Child, answers: &[&str]) -> String {
+    finish_with(child, answers.iter().map(|a| a.as_bytes()), Some(0)).0
+}
+
+/// Feeds `answers` and waits: stdout and stderr; the exit code must be `code`.
+fn finish_with<'a>(
+    mut child: Child,
+    answers: impl IntoIterator<Item = &'a [u8]>,
+    code: Option<i32>,
+) -> (String, String) {
     {
         let mut stdin = child.stdin.take().unwrap();
         for a in answers {
-            stdin.write_all(a.as_bytes()).unwrap();
+            stdin.write_all(a).unwrap();
         }
     }
     let out = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    assert!(
-        out.status.success(),
-        "session failed: {}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), code, "session exit: {stderr}\n{stdout}");
+    (stdout, stderr)
 }
 
-/// The state without the per-run loop-timing diagnostic (`missed_cycles` depends on how the
-/// machine scheduled the simulator's threads, not on the session).
+/// The state without the per-run loop-timing diagnostics (`missed_cycles`, `max_gap_s` and
+/// `wall_s` depend on how the machine scheduled the simulator's threads, not on the session).
 fn comparable(mut v: serde_json::Value) -> serde_json::Value {
-    if let Some(runs) = v["runs"].as_array_mut() {
-        for r in runs {
-            if let Some(o) = r.as_object_mut() {
-                o.remove("missed_cycles");
+    let strip = |r: &mut serde_json::Value| {
+        if let Some(o) = r.as_object_mut() {
+            for k in ["missed_cycles", "max_gap_s", "wall_s"] {
+                o.remove(k);
             }
         }
+    };
+    if let Some(runs) = v["runs"].as_array_mut() {
+        runs.iter_mut().for_each(strip);
     }
     for test in ["static_test", "optimized_test"] {
-        if let Some(o) = v[test].as_object_mut() {
-            o.remove("missed_cycles");
-        }
+        strip(&mut v[test]);
     }
     v
 }
@@ -271,7 +278,12 @@ fn an_infeasible_first_run_is_beaten_by_a_feasible_one_and_never_tested_as_theta
     );
     assert!(!out.contains("Was this run better"), "{out}");
     let st = state(&dir);
-    assert!(st["runs"][0]["infeasible"].is_string(), "{st}");
+    let v = &st["runs"][0]["feasibility"]["infeasible"];
+    assert_eq!(
+        (&v["stage"], &v["kind"]),
+        (&"run".into(), &"velocity".into()),
+        "{st}"
+    );
     assert_eq!(st["optimized_test"]["theta"], st["runs"][1]["theta"]);
     assert_eq!(st["optimized_test"]["executed"], true);
     // Seed 1: both runs infeasible; θ* would be the infeasible θ_1: no optimised test.
@@ -298,11 +310,13 @@ fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
     // An orientation-only trace: the traces have no positions.
     let hand = hand_trace_with(tmp.path(), false);
     let dir = tmp.path().join("s");
-    let out = finish(session(&dir, &hand), &[]);
+    // Unfinished: exit code 5, and what to do.
+    let (out, err) = finish_with(session(&dir, &hand), [], Some(5));
     assert!(
         out.contains("end of input: stopped after 0 answers"),
         "{out}"
     );
+    assert!(err.contains("resume with the same command"), "{err}");
     assert_eq!(answers_saved(&dir), 0);
     // The static test ran and was saved before the first question.
     assert_eq!(state(&dir)["static_test"]["executed"], true);
@@ -348,4 +362,83 @@ fn end_of_input_stops_cleanly_and_bad_files_are_refused() {
         "{err}"
     );
     assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
+/// A resume with another budget, initial count, seed, static test or model is refused with
+/// the stored and the given value, and changes nothing; omitted settings take the stored
+/// ones; a second session on the same folder is refused while the first runs; a line that
+/// is not UTF-8 is asked again.
+#[test]
+fn resumes_are_checked_folders_locked_and_bad_input_asked_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let hand = hand_trace(tmp.path());
+    let dir = tmp.path().join("s");
+    let (out, _) = finish_with(session(&dir, &hand), [&b"\xff\xfe\n"[..]], Some(5));
+    assert!(
+        out.contains("please answer one of: better, same, worse"),
+        "{out}"
+    );
+    let path = dir.join("session.json");
+    let before = std::fs::read(&path).unwrap();
+    let base = ["--participant", "P1", "--height", "1.80"];
+    for (flag, value, stored) in [
+        ("--budget", "5", "4"),
+        ("--initial", "2", "3"),
+        ("--seed", "4", "3"),
+        ("--static-seconds", "5", "4"),
+    ] {
+        let mut args = base.to_vec();
+        args.extend([flag, value]);
+        let err = refused(&dir, &args, &hand);
+        assert!(
+            err.contains(&format!("was started with {flag} {stored}, not {value}")),
+            "{err}"
+        );
+    }
+    let model = tmp.path().join("m.json");
+    let o = Command::new(BIN)
+        .args(["dmp", "learn", "--basis", "20", "--demo"])
+        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/c_shape_demo.csv"))
+        .arg("-o")
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let mut args = base.to_vec();
+    args.extend(["--model", model.to_str().unwrap()]);
+    let err = refused(&dir, &args, &hand);
+    assert!(
+        err.contains("was started with --model embedded c-shaped demo"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+
+    // Omitted settings are the stored ones (a budget of 4: "run 2/4"). While this session
+    // waits for an answer, a second one on the folder is refused.
+    std::fs::remove_dir_all(dir.join("runs")).unwrap();
+    let mut first = Command::new(BIN)
+        .args(["session", "--dir"])
+        .arg(&dir)
+        .args(base)
+        .args(["--sim", "--lockstep", "--hand"])
+        .arg(format!("csv:{}", hand.display()))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    // θ_2's trace is written just before the question.
+    while !dir.join("runs/run-02.csv").exists() {
+        assert!(Instant::now() < deadline);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let err = refused(&dir, &base, &hand);
+    assert!(err.contains("is in use by process"), "{err}");
+    assert!(err.contains(&first.id().to_string()), "{err}");
+    first.stdin.take();
+    let out = first.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("run 2/4"), "{stdout}");
+    assert_eq!(out.status.code(), Some(5));
 }

@@ -1,15 +1,24 @@
-//! Trajectory CSV files (`t,x,y,z,qx,qy,qz,qw`, header required, extra columns ignored):
-//! reading with errors that name the file, line and column, and writing.
+//! The one reader and writer of trajectory CSV files (`t,x,y,z,qx,qy,qz,qw`, header
+//! required, extra columns ignored), with errors that name the file, line and column.
 //!
 //! Positions are metres in the robot base frame, quaternions unit and scalar last. A file may
 //! hold only `t,x,y,z` (hand positions for the metrics) or only `t,qx,qy,qz,qw` (a hand
 //! orientation trace that drives the DMP). Values are checked for being finite numbers here;
 //! what they mean (increasing time, unit quaternions) is checked by the library that uses them.
 
-use anyhow::{anyhow, bail, Context};
+use crate::error::{Error, Result};
 use std::path::Path;
 
 /// The columns of a trajectory file, each as long as `t`.
+///
+/// # Examples
+/// ```
+/// use copaint::trace::{parse_trajectory, Trajectory};
+/// let t = parse_trajectory("h.csv".as_ref(), "t,x,y,z\n0,1,2,3\n".as_bytes())?;
+/// assert_eq!(t.pos, Some(vec![[1.0, 2.0, 3.0]]));
+/// assert!(parse_trajectory("h.csv".as_ref(), "t,x\n0,a\n".as_bytes()).is_err());
+/// # Ok::<(), copaint::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
     /// Time stamps, seconds.
@@ -29,7 +38,7 @@ fn group<const N: usize>(
     path: &Path,
     header: &csv::StringRecord,
     names: [&str; N],
-) -> anyhow::Result<Option<[usize; N]>> {
+) -> Result<Option<[usize; N]>> {
     let found: Vec<Option<usize>> = names
         .iter()
         .map(|n| header.iter().position(|h| h.trim() == *n))
@@ -44,12 +53,15 @@ fn group<const N: usize>(
         .map(|(n, _)| *n)
         .collect();
     if !missing.is_empty() {
-        bail!(
-            "{}:1: header has {} but lacks column(s) {}",
-            path.display(),
-            names.join(","),
-            missing.join(",")
-        );
+        return Err(Error::file(
+            path,
+            1,
+            format!(
+                "header has {} but lacks column(s) {}",
+                names.join(","),
+                missing.join(",")
+            ),
+        ));
     }
     let mut idx = [0usize; N];
     for (slot, f) in idx.iter_mut().zip(found) {
@@ -60,25 +72,39 @@ fn group<const N: usize>(
 
 /// Reads a trajectory CSV. `t` is required; positions and quaternions are read when their
 /// columns are all present. Every error names the file, the line and the column.
-pub fn read_trajectory(path: &Path) -> anyhow::Result<Trajectory> {
-    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io("opening", path, e))?;
     parse_trajectory(path, file)
 }
 
+/// Reads a hand trace with positions (`t,x,y,z`) as the metrics' samples.
+pub fn read_hand_positions(path: &Path) -> Result<Vec<ergo_metrics::HandSample>> {
+    let traj = read_trajectory(path)?;
+    let pos = traj
+        .pos
+        .ok_or_else(|| Error::file(path, 1, "a hand trace needs the columns x,y,z"))?;
+    Ok(traj
+        .t
+        .iter()
+        .zip(&pos)
+        .map(|(&t, &p)| ergo_metrics::HandSample::new(t, p))
+        .collect())
+}
+
 /// Parses trajectory CSV text from `reader`; `path` is only used in error messages.
-pub fn parse_trajectory(path: &Path, reader: impl std::io::Read) -> anyhow::Result<Trajectory> {
+pub fn parse_trajectory(path: &Path, reader: impl std::io::Read) -> Result<Trajectory> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
         .from_reader(reader);
     let header = rdr
         .headers()
-        .with_context(|| format!("{}:1: reading the header", path.display()))?
+        .map_err(|e| Error::file(path, 1, format!("reading the header: {e}")))?
         .clone();
     let t_idx = header
         .iter()
         .position(|h| h == "t")
-        .ok_or_else(|| anyhow!("{}:1: header has no column `t`", path.display()))?;
+        .ok_or_else(|| Error::file(path, 1, "header has no column `t`"))?;
     let pos_idx = group(path, &header, POS)?;
     let quat_idx = group(path, &header, QUAT)?;
     let mut out = Trajectory {
@@ -88,32 +114,21 @@ pub fn parse_trajectory(path: &Path, reader: impl std::io::Read) -> anyhow::Resu
     };
     for rec in rdr.records() {
         let rec = rec.map_err(|e| {
-            let line = e.position().map(|p| p.line()).unwrap_or(0);
-            anyhow!("{}:{line}: {e}", path.display())
+            let line = e.position().map_or(0, csv::Position::line);
+            Error::file(path, line, e.to_string())
         })?;
-        let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let field = |i: usize| -> anyhow::Result<f64> {
+        let line = rec.position().map_or(0, csv::Position::line);
+        let field = |i: usize| -> Result<f64> {
             let name = header.get(i).unwrap_or("?");
-            let raw = rec.get(i).ok_or_else(|| {
-                anyhow!(
-                    "{}:{line}: column {} (`{name}`) is missing",
-                    path.display(),
-                    i + 1
-                )
-            })?;
-            let v: f64 = raw.parse().map_err(|_| {
-                anyhow!(
-                    "{}:{line}: column {} (`{name}`): {raw:?} is not a number",
-                    path.display(),
-                    i + 1
-                )
-            })?;
+            let at = |what: String| {
+                Error::file(path, line, format!("column {} (`{name}`){what}", i + 1))
+            };
+            let raw = rec.get(i).ok_or_else(|| at(" is missing".into()))?;
+            let v: f64 = raw
+                .parse()
+                .map_err(|_| at(format!(": {raw:?} is not a number")))?;
             if !v.is_finite() {
-                bail!(
-                    "{}:{line}: column {} (`{name}`): {raw:?} is not finite",
-                    path.display(),
-                    i + 1
-                );
+                return Err(at(format!(": {raw:?} is not finite")));
             }
             Ok(v)
         };
@@ -131,47 +146,56 @@ pub fn parse_trajectory(path: &Path, reader: impl std::io::Read) -> anyhow::Resu
         }
     }
     if out.t.is_empty() {
-        bail!("{}: no data rows after the header", path.display());
+        return Err(Error::file(path, 0, "no data rows after the header"));
     }
     Ok(out)
 }
 
-/// Writes a trajectory CSV with the columns that `traj` has (`t`, then `x,y,z`, then
-/// `qx,qy,qz,qw`), full precision.
-pub fn write_trajectory(path: &Path, traj: &Trajectory) -> anyhow::Result<()> {
-    let mut buf = Vec::new();
-    {
-        let mut w = csv::Writer::from_writer(&mut buf);
-        let mut header = vec!["t"];
-        if traj.pos.is_some() {
-            header.extend(POS);
-        }
-        if traj.quat.is_some() {
-            header.extend(QUAT);
-        }
-        w.write_record(&header)?;
-        for (k, t) in traj.t.iter().enumerate() {
-            let mut row = vec![t.to_string()];
-            if let Some(p) = &traj.pos {
-                let p = p.get(k).ok_or_else(|| anyhow!("row {k}: no position"))?;
-                row.extend(p.iter().map(f64::to_string));
-            }
-            if let Some(q) = &traj.quat {
-                let q = q.get(k).ok_or_else(|| anyhow!("row {k}: no quaternion"))?;
-                row.extend(q.iter().map(f64::to_string));
-            }
-            w.write_record(&row)?;
-        }
-        w.flush()?;
+/// The CSV text of `traj` with the columns it has (`t`, then `x,y,z`, then `qx,qy,qz,qw`),
+/// full precision.
+pub fn to_csv(traj: &Trajectory) -> Result<Vec<u8>> {
+    use std::fmt::Write as _;
+    let mut s = String::from("t");
+    if traj.pos.is_some() {
+        s.push_str(",x,y,z");
     }
-    crate::fsutil::write_atomic(path, &buf)
+    if traj.quat.is_some() {
+        s.push_str(",qx,qy,qz,qw");
+    }
+    s.push('\n');
+    for (k, t) in traj.t.iter().enumerate() {
+        let _ = write!(s, "{t}");
+        if let Some(p) = &traj.pos {
+            let p = p
+                .get(k)
+                .ok_or_else(|| Error::invalid("trajectory", format!("row {k}"), "no position"))?;
+            for v in p {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        if let Some(q) = &traj.quat {
+            let q = q
+                .get(k)
+                .ok_or_else(|| Error::invalid("trajectory", format!("row {k}"), "no quaternion"))?;
+            for v in q {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        s.push('\n');
+    }
+    Ok(s.into_bytes())
+}
+
+/// Writes a trajectory CSV atomically (see [`to_csv`]).
+pub fn write_trajectory(path: &Path, traj: &Trajectory) -> Result<()> {
+    crate::files::write_atomic(path, &to_csv(traj)?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> anyhow::Result<Trajectory> {
+    fn parse(text: &str) -> Result<Trajectory> {
         parse_trajectory(Path::new("demo.csv"), text.as_bytes())
     }
 

@@ -2,8 +2,8 @@
 //! paper's Fig. "PBO_iterations"), and the robot's flange path in the x–z plane in the
 //! optimised test (commanded vs actual).
 
-use crate::study::StudyReport;
 use anyhow::anyhow;
+use copaint::study::StudyReport;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -43,9 +43,9 @@ fn theta_panels<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(err)?;
     let names = ["τ̄ (1/s)", "k_s", "k_m"];
     let bounds = [
-        (crate::study::PAPER_LOWER[0], crate::study::PAPER_UPPER[0]),
-        (crate::study::PAPER_LOWER[1], crate::study::PAPER_UPPER[1]),
-        (crate::study::PAPER_LOWER[2], crate::study::PAPER_UPPER[2]),
+        (copaint::theta::LOWER[0], copaint::theta::UPPER[0]),
+        (copaint::theta::LOWER[1], copaint::theta::UPPER[1]),
+        (copaint::theta::LOWER[2], copaint::theta::UPPER[2]),
     ];
     let n = report.budget.max(2) as f64;
     let areas = root.split_evenly((3, 1));
@@ -169,7 +169,7 @@ fn trajectory_panel<DB: DrawingBackend>(
 /// generic over the backend, whose lifetime a function pointer cannot abstract over).
 macro_rules! write_both {
     ($dir:expr, $stem:expr, $size:expr, $report:expr, $draw:ident) => {{
-        crate::plots::register_font()?;
+        super::plots::register_font()?;
         let svg = $dir.join(format!("{}.svg", $stem));
         {
             let root = SVGBackend::new(&svg, $size).into_drawing_area();

@@ -12,7 +12,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
-const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-subset.ttf");
 const STATIC: RGBColor = RGBColor(46, 160, 67);
 const OPT_1: RGBColor = RGBColor(31, 90, 200);
 const OPT_2: RGBColor = RGBColor(214, 39, 40);
@@ -360,4 +360,49 @@ pub fn plot_z_dispersion(
     panels: &[ZPanel<'_>],
 ) -> anyhow::Result<Vec<PathBuf>> {
     write_both(dir, stem, panels)
+}
+
+/// One participant's data for the pictures.
+type PlotRow<'a> = (
+    &'a str,
+    &'a ergo_metrics::Subject,
+    &'a [ergo_metrics::HandSample],
+    &'a [ergo_metrics::HandSample],
+    &'a ergo_metrics::Report,
+);
+
+/// Writes DIR/x_dispersion.{svg,png} and DIR/z_dispersion.{svg,png}, one panel a participant.
+pub fn plot_participants(dir: &Path, rows: &[PlotRow<'_>]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut xs = Vec::with_capacity(rows.len());
+    let mut xis = Vec::with_capacity(rows.len());
+    for (_, subject, st, op, _) in rows {
+        let x = |v: &[ergo_metrics::HandSample]| v.iter().map(|h| h.x_m).collect::<Vec<f64>>();
+        xs.push((x(st), x(op)));
+        xis.push((
+            ergo_metrics::xi_series(st, ergo_metrics::Recording::Static, subject)?,
+            ergo_metrics::xi_series(op, ergo_metrics::Recording::Optimized, subject)?,
+        ));
+    }
+    let x_panels: Vec<XPanel<'_>> = rows
+        .iter()
+        .zip(&xs)
+        .map(|((label, .., report), (s, o))| XPanel {
+            label,
+            static_x: s,
+            opt_x: o,
+            clusters: &report.clusters,
+        })
+        .collect();
+    let z_panels: Vec<ZPanel<'_>> = rows
+        .iter()
+        .zip(&xis)
+        .map(|((label, ..), (s, o))| ZPanel {
+            label,
+            static_xi: s,
+            opt_xi: o,
+        })
+        .collect();
+    let mut written = plot_x_dispersion(dir, "x_dispersion", &x_panels)?;
+    written.extend(plot_z_dispersion(dir, "z_dispersion", &z_panels)?);
+    Ok(written)
 }

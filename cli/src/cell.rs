@@ -1,0 +1,455 @@
+//! The work cell: a UR5e (or the simulator) under our control program, a DMP model, and the
+//! 500 Hz loop that runs one [`RunPlan`] — `Hold` (the static test) or `Dmp(θ)` — that the
+//! demo, `copaint session` and `copaint robot run` share.
+//!
+//! Each cycle: read the hand ([`HandSource`]: a CSV replay, UDP, or the virtual operator
+//! looking at the piece as the robot actually presents it), step the DMP with it, turn the
+//! pose into joint targets by analytic IK nearest to the previous target, check the joint
+//! speed against the UR5e limits, and stream the target with `servo_j`, which returns the
+//! robot's next state (in lockstep the simulator's clock advances one 2 ms cycle per target).
+//! An unreachable pose or a joint speed beyond the limit stops the run (the robot is stopped)
+//! and marks it infeasible with the first [`Violation`]; a missed controller cycle is counted.
+
+use crate::error::{Error, Result};
+use crate::feasibility::{self, Feasibility, Violation};
+use crate::hand::HandSource;
+use crate::record::{RunRecord, TrajSample};
+use dmps::{CartesianDmp, Theta};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::time::{Duration, Instant};
+use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
+use ur_rtde::kinematics::{self, JointLimits, Joints};
+
+/// What one run does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunPlan {
+    /// Hold the start pose still for this long (s): the static test.
+    Hold(f64),
+    /// Run the DMP with θ.
+    Dmp(Theta),
+}
+
+/// Settings of the cell's runs.
+#[derive(Debug, Clone, Copy)]
+pub struct CellConfig {
+    /// Control rate (Hz), 500 for the UR5e.
+    pub rate_hz: f64,
+    /// `servoj` parameters.
+    pub servo: ServoParams,
+    /// Record one trajectory sample every this many cycles.
+    pub record_every: usize,
+    /// Joint limits the targets are checked against.
+    pub limits: JointLimits,
+    /// Peak joint speed of the move to the start pose before each run (rad/s).
+    pub move_speed: f64,
+    /// Keep the control program alive (one idle command per cycle) while a check runs: needed
+    /// on a real-time controller, whose watchdog stops the program after 100 ms.
+    pub feed_while_checking: bool,
+    /// Sleep this long after each idle cycle while waiting (a lockstep simulator's clock need
+    /// not race while a person thinks).
+    pub idle_sleep: Option<Duration>,
+}
+
+impl Default for CellConfig {
+    fn default() -> Self {
+        CellConfig {
+            rate_hz: 500.0,
+            servo: ServoParams::default(),
+            record_every: 10,
+            limits: JointLimits::ur5e(),
+            move_speed: 0.5,
+            feed_while_checking: true,
+            idle_sleep: None,
+        }
+    }
+}
+
+/// A robot (or an in-process simulator) under our control program, with a model.
+pub struct Cell {
+    /// The in-process simulator, when there is one (kept alive here: dropping it stops it).
+    sim: Option<ur_rtde::sim::SimHandle>,
+    ctrl: RobotControl,
+    /// Joints of the model's start pose (IK nearest to where the robot was at connection).
+    start_q: Joints,
+    /// The model as loaded.
+    model: CartesianDmp,
+    /// The copy that θ is set on for a run.
+    work: CartesianDmp,
+    cfg: CellConfig,
+}
+
+/// The pose of a DMP state.
+fn dmp_pose(p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::from(*p), *q)
+}
+
+/// The joint configuration for the model's start pose nearest to `seed`.
+pub fn start_joints(model: &CartesianDmp, seed: &Joints, limits: &JointLimits) -> Result<Joints> {
+    kinematics::ik_nearest(&start_pose(model), seed, limits)
+        .map_err(|e| Error::robot("the model's start pose is not reachable by the UR5e", e))
+}
+
+/// The model's start pose (the flange at `p_A`).
+pub fn start_pose(model: &CartesianDmp) -> Isometry3<f64> {
+    let (p0, _) = model.start_goal_position();
+    let (q0, _) = model.start_goal_orientation();
+    dmp_pose(&p0, &q0)
+}
+
+fn ctl<T>(what: &str, r: ur_rtde::Result<T>) -> Result<T> {
+    r.map_err(|e| Error::robot(what, e))
+}
+
+impl Cell {
+    /// Starts an in-process simulator on free loopback ports, already at the model's start
+    /// pose, and connects to it (`lockstep`: one 2 ms cycle per command, faster than real
+    /// time).
+    pub fn simulated(model: CartesianDmp, lockstep: bool, cfg: CellConfig) -> Result<Cell> {
+        let seed = ur_rtde::sim::SimConfig::default().initial_q;
+        let start_q = start_joints(&model, &seed, &cfg.limits)?;
+        let sim = ctl(
+            "starting the simulator",
+            ur_rtde::sim::Simulator::start(ur_rtde::sim::SimConfig {
+                lockstep,
+                initial_q: start_q,
+                ..ur_rtde::sim::SimConfig::ephemeral()
+            }),
+        )?;
+        let ctrl = ctl(
+            "connecting to the simulator",
+            RobotControl::connect(
+                &sim.rtde_addr().ip().to_string(),
+                sim.rtde_addr().port(),
+                ControlConfig {
+                    script_port: sim.script_addr().port(),
+                    ..ControlConfig::default()
+                },
+            ),
+        )?;
+        Ok(Cell {
+            sim: Some(sim),
+            ctrl,
+            start_q,
+            work: model.clone(),
+            model,
+            cfg,
+        })
+    }
+
+    /// Connects to a robot controller (RTDE `rtde_port`, our program uploaded to
+    /// `script_port`).
+    pub fn robot(
+        host: &str,
+        rtde_port: u16,
+        script_port: u16,
+        model: CartesianDmp,
+        cfg: CellConfig,
+    ) -> Result<Cell> {
+        let mut ctrl = ctl(
+            &format!("connecting to the robot at {host} (is it in remote control?)"),
+            RobotControl::connect(
+                host,
+                rtde_port,
+                ControlConfig {
+                    script_port,
+                    ..ControlConfig::default()
+                },
+            ),
+        )?;
+        let here = current_joints(&mut ctrl)?;
+        let start_q = start_joints(&model, &here, &cfg.limits)?;
+        Ok(Cell {
+            sim: None,
+            ctrl,
+            start_q,
+            work: model.clone(),
+            model,
+            cfg,
+        })
+    }
+
+    /// The cell's settings.
+    pub fn config(&self) -> &CellConfig {
+        &self.cfg
+    }
+
+    /// Whether the robot is the in-process simulator.
+    pub fn is_simulated(&self) -> bool {
+        self.sim.is_some()
+    }
+
+    /// The model.
+    pub fn model(&self) -> &CartesianDmp {
+        &self.model
+    }
+
+    /// The joints of the model's start pose.
+    pub fn start_q(&self) -> Joints {
+        self.start_q
+    }
+
+    /// One controller cycle without a new target: the watchdog is fed, the state read (blocks
+    /// until the next state, 2 ms on a robot); then the configured idle sleep.
+    pub fn keep_alive(&mut self) -> Result<()> {
+        keep_alive(&mut self.ctrl)?;
+        if let Some(d) = self.cfg.idle_sleep {
+            std::thread::sleep(d);
+        }
+        Ok(())
+    }
+
+    /// Checks before a run that θ is feasible on the UR5e (see
+    /// [`feasibility::check_theta`]); the control program is kept alive meanwhile when the
+    /// cell is so configured.
+    pub fn check(&mut self, theta: Theta) -> Result<Feasibility> {
+        let dt = 1.0 / self.cfg.rate_hz;
+        let (start, limits) = (self.start_q, self.cfg.limits);
+        let work = &mut self.work;
+        if self.cfg.feed_while_checking {
+            while_fed(&mut self.ctrl, || {
+                feasibility::check_theta(work, theta, dt, &start, &limits)
+            })?
+        } else {
+            feasibility::check_theta(work, theta, dt, &start, &limits)
+        }
+    }
+
+    /// Moves to the start pose and runs `plan` with `hand`.
+    pub fn execute(&mut self, plan: RunPlan, hand: &mut dyn HandSource) -> Result<RunRecord> {
+        move_to(
+            &mut self.ctrl,
+            &self.start_q,
+            self.cfg.move_speed,
+            &self.cfg,
+        )?;
+        let start = start_pose(&self.model);
+        let duration = match plan {
+            RunPlan::Hold(s) => s,
+            RunPlan::Dmp(th) => 1.0 / th.tau_bar,
+        };
+        let ctrl = &mut self.ctrl;
+        let idle_sleep = self.cfg.idle_sleep;
+        let q0_hand = hand.begin(&start, duration, &mut || {
+            keep_alive(ctrl)?;
+            if let Some(d) = idle_sleep {
+                std::thread::sleep(d);
+            }
+            Ok(())
+        })?;
+        run_loop(
+            &mut self.work,
+            plan,
+            &mut self.ctrl,
+            hand,
+            &q0_hand,
+            &self.cfg,
+        )
+    }
+}
+
+/// The joints the robot is at now (waits for one state).
+fn current_joints(ctrl: &mut RobotControl) -> Result<Joints> {
+    ctl("reading the robot's state", ctrl.idle())?;
+    let s = ctl("reading the robot's state", ctrl.state())?;
+    s.actual_q
+        .ok_or_else(|| Error::Runtime("the robot's state has no actual_q".into()))
+}
+
+/// One controller cycle without a new target.
+fn keep_alive(ctrl: &mut RobotControl) -> Result<()> {
+    ctl("keeping the control program alive", ctrl.idle())?;
+    ctl("keeping the control program alive", ctrl.state())?;
+    Ok(())
+}
+
+/// Keeps the robot's control program alive — one `idle` command and one state per controller
+/// cycle — while `work` runs on another thread. Returns `work`'s result.
+fn while_fed<T: Send>(ctrl: &mut RobotControl, work: impl FnOnce() -> T + Send) -> Result<T> {
+    std::thread::scope(|scope| {
+        let job = scope.spawn(work);
+        while !job.is_finished() {
+            keep_alive(ctrl)?;
+        }
+        job.join()
+            .map_err(|_| Error::Runtime("the background computation panicked".into()))
+    })
+}
+
+/// Moves the robot in joint space to `target` with a smooth (cosine) profile whose peak joint
+/// speed is at most `max_speed` rad/s, streaming `servo_j` at the control rate.
+fn move_to(
+    ctrl: &mut RobotControl,
+    target: &Joints,
+    max_speed: f64,
+    cfg: &CellConfig,
+) -> Result<()> {
+    ctl(
+        "the start pose",
+        cfg.limits.check_position("start pose", target),
+    )?;
+    let from = current_joints(ctrl)?;
+    let dist = from
+        .iter()
+        .zip(target)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let dt = 1.0 / cfg.rate_hz;
+    // Cosine profile: peak speed = π/2 · dist / T.
+    let duration = (std::f64::consts::FRAC_PI_2 * dist / max_speed).max(0.2);
+    let n = (duration / dt).ceil() as usize;
+    for k in 1..=n {
+        let s = 0.5 - 0.5 * (std::f64::consts::PI * k as f64 / n as f64).cos();
+        let mut q = from;
+        for j in 0..6 {
+            q[j] = from[j] + s * (target[j] - from[j]);
+        }
+        ctl(
+            "moving to the start pose",
+            ctrl.step_servo_j(&q, &cfg.servo),
+        )?;
+    }
+    // Settle: hold the target until the joints are there.
+    for _ in 0..(cfg.rate_hz as usize) {
+        let s = ctl(
+            "moving to the start pose",
+            ctrl.step_servo_j(target, &cfg.servo),
+        )?;
+        if let Some(q) = s.actual_q {
+            if q.iter().zip(target).all(|(a, b)| (a - b).abs() < 1e-4) {
+                return Ok(());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The 500 Hz loop of one run; the robot must be at the start pose.
+fn run_loop(
+    work: &mut CartesianDmp,
+    plan: RunPlan,
+    ctrl: &mut RobotControl,
+    hand: &mut dyn HandSource,
+    q0_hand: &UnitQuaternion<f64>,
+    cfg: &CellConfig,
+) -> Result<RunRecord> {
+    let wall = Instant::now();
+    let dt = 1.0 / cfg.rate_hz;
+    let (n, duration_s, theta_out, hold) = match plan {
+        RunPlan::Hold(hold) => (
+            (hold / dt).round() as usize,
+            hold,
+            [1.0 / hold, 0.0, 1.0],
+            Some(hold),
+        ),
+        RunPlan::Dmp(theta) => {
+            let n = feasibility::set_theta(work, theta, dt)?;
+            (n, work.duration_s(), crate::theta::to_array(theta), None)
+        }
+    };
+    let mut state = work
+        .start(q0_hand)
+        .map_err(|e| Error::dmp("the hand's start orientation", e))?;
+    let stats0 = ctrl.stats();
+    let mut q_prev = current_joints(ctrl)?;
+    let mut actual = ctrl
+        .last_state()
+        .and_then(|s| s.actual_tcp_pose)
+        .map(|v| kinematics::vector_to_pose(&v))
+        .ok_or_else(|| Error::Runtime("the robot's state has no actual_TCP_pose".into()))?;
+    let mut hand_q;
+    let record_every = cfg.record_every.max(1);
+    let mut record = RunRecord::not_executed(
+        theta_out,
+        Violation::recorded(feasibility::Stage::Run, None),
+    );
+    record.hold_s = hold;
+    record.executed = true;
+    record.feasibility = Feasibility::Feasible;
+    record.duration_s = duration_s;
+    record.trajectory = Vec::with_capacity(n / record_every + 2);
+    let mut violation: Option<Violation> = None;
+    let mut qd = [0.0; 6];
+    for k in 0..n {
+        let t = k as f64 * dt;
+        // 1. The hand.
+        hand_q = hand.poll(t, &actual, &mut record.hand_readings);
+        // 2. The DMP (or the held start pose).
+        if hold.is_none() {
+            let rep = work
+                .step(&mut state, &hand_q, dt)
+                .map_err(|e| Error::dmp(format!("cycle {k}, t = {t:.3} s: DMP step"), e))?;
+            record.saturated_steps += usize::from(rep.saturation.any());
+        }
+        let target_pose = dmp_pose(&state.position, &state.orientation);
+        // 3. IK and the speed check.
+        let q = match kinematics::ik_nearest(&target_pose, &q_prev, &cfg.limits) {
+            Ok(q) => q,
+            Err(e) => {
+                violation = Some(
+                    feasibility::from_limit_error(t, &e)
+                        .ok_or_else(|| Error::robot(format!("t = {t:.3} s: IK"), e))?,
+                );
+                break;
+            }
+        };
+        for j in 0..6 {
+            qd[j] = (q[j] - q_prev[j]) / dt;
+            record.peak_joint_speed = record.peak_joint_speed.max(qd[j].abs());
+        }
+        if let Err(e) = cfg.limits.check_velocity("joint speed", &qd) {
+            violation = Some(
+                feasibility::from_limit_error(t, &e)
+                    .ok_or_else(|| Error::robot(format!("t = {t:.3} s: speed check"), e))?,
+            );
+            break;
+        }
+        // 4. Stream the target; the robot's next state comes back.
+        let s = ctl(
+            &format!("cycle {k}, t = {t:.3} s: servo_j"),
+            ctrl.step_servo_j(&q, &cfg.servo),
+        )?;
+        if let Some(v) = s.actual_tcp_pose {
+            actual = kinematics::vector_to_pose(&v);
+        }
+        q_prev = q;
+        record.cycles += 1;
+        if k % record_every == 0 {
+            let a = actual.translation.vector;
+            let aq = actual.rotation;
+            record.trajectory.push(TrajSample {
+                t,
+                commanded: [
+                    target_pose.translation.x,
+                    target_pose.translation.y,
+                    target_pose.translation.z,
+                ],
+                actual: [a.x, a.y, a.z],
+                actual_quat: [aq.i, aq.j, aq.k, aq.w],
+            });
+        }
+    }
+    record.completed = violation.is_none() && record.cycles == n;
+    if let Some(v) = violation {
+        record.feasibility = Feasibility::Infeasible(v);
+        // Stop at once, then keep the watchdog fed while decelerating.
+        ctl(
+            "stopping the robot",
+            ctrl.stop_j(cfg.limits.acc_max[0].min(10.0)),
+        )?;
+        for _ in 0..(cfg.rate_hz as usize / 2) {
+            keep_alive(ctrl)?;
+        }
+    }
+    let stats = ctrl.stats();
+    record.missed_cycles = stats.missed_cycles - stats0.missed_cycles;
+    record.max_gap_s = stats.max_gap_s;
+    record.hand = hand.stats();
+    record.latent_cost = hand.latent_cost();
+    record.wall_s = wall.elapsed().as_secs_f64();
+    if record.cycles == 0 && n > 0 && record.is_feasible() {
+        return Err(Error::Runtime(
+            "the run did not execute a single cycle".into(),
+        ));
+    }
+    Ok(record)
+}

@@ -1,0 +1,293 @@
+//! Whether the UR5e can do what a run asks: one check that returns data — [`Feasibility`],
+//! `Feasible` or `Infeasible(Violation)` — used before a run (on its nominal rollout) and
+//! by the 500 Hz loop of [`crate::cell`]. Infeasibility is never an error.
+
+use crate::error::{Error, Result};
+use dmps::{CartesianDmp, Theta};
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+use ur_rtde::kinematics::{self, JointLimits, Joints};
+
+/// When the violation was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// The kinematics check of the nominal rollout, before anything moved.
+    PreCheck,
+    /// A target of the 500 Hz loop, before it was sent: the run was stopped.
+    Run,
+}
+
+/// What was broken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViolationKind {
+    /// No IK solution for the pose.
+    Unreachable,
+    /// A joint position limit.
+    Position,
+    /// A joint speed limit.
+    Velocity,
+    /// A joint acceleration limit.
+    Acceleration,
+    /// The IK solution nearest to the last target is on another branch.
+    IkBranchJump,
+    /// Recorded as text by an older copaint (a migrated session record).
+    Recorded,
+}
+
+/// The first limit a run breaks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Violation {
+    /// When it was found.
+    pub stage: Stage,
+    /// Run time (s).
+    pub time_s: f64,
+    /// Joint 0..6, when one joint is at fault.
+    pub joint: Option<usize>,
+    /// What was broken.
+    pub kind: ViolationKind,
+    /// The value reached (rad, rad/s or rad/s²).
+    pub value: Option<f64>,
+    /// The limit.
+    pub limit: Option<f64>,
+    /// The text of an older copaint's record ([`ViolationKind::Recorded`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+impl Violation {
+    /// A violation known only by its text (`note`), or by none.
+    pub fn recorded(stage: Stage, note: Option<String>) -> Self {
+        Violation {
+            stage,
+            time_s: 0.0,
+            joint: None,
+            kind: ViolationKind::Recorded,
+            value: None,
+            limit: None,
+            note,
+        }
+    }
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let stage = match self.stage {
+            Stage::PreCheck => "kinematics check",
+            Stage::Run => "stopped during the run",
+        };
+        if let Some(note) = &self.note {
+            return write!(f, "{note}");
+        }
+        write!(f, "{stage}: ")?;
+        match self.kind {
+            ViolationKind::IkBranchJump => write!(f, "ik branch jump at t = {:.3} s", self.time_s)?,
+            ViolationKind::Unreachable => {
+                write!(f, "unreachable pose at t = {:.3} s", self.time_s)?
+            }
+            kind => {
+                let unit = match kind {
+                    ViolationKind::Position => "rad",
+                    ViolationKind::Velocity => "rad/s",
+                    _ => "rad/s²",
+                };
+                write!(
+                    f,
+                    "{kind:?} at t = {:.3} s: joint {} = {:.4} {unit}, limit {:.4} {unit}",
+                    self.time_s,
+                    self.joint.unwrap_or(0),
+                    self.value.unwrap_or(f64::NAN),
+                    self.limit.unwrap_or(f64::NAN)
+                )?;
+            }
+        }
+        if let Some(j) = self
+            .joint
+            .filter(|_| self.kind == ViolationKind::IkBranchJump)
+        {
+            write!(f, " (joint {j})")?;
+        }
+        Ok(())
+    }
+}
+
+/// The outcome of a feasibility check.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Feasibility {
+    /// Within every limit.
+    Feasible,
+    /// The first violation.
+    Infeasible(Violation),
+}
+
+impl Feasibility {
+    /// Whether it is [`Feasibility::Feasible`].
+    pub fn is_feasible(&self) -> bool {
+        matches!(self, Feasibility::Feasible)
+    }
+
+    /// The violation, if any.
+    pub fn violation(&self) -> Option<&Violation> {
+        match self {
+            Feasibility::Feasible => None,
+            Feasibility::Infeasible(v) => Some(v),
+        }
+    }
+}
+
+fn from_kinematics(stage: Stage, v: &kinematics::Violation) -> Violation {
+    let kind = match v.kind {
+        kinematics::ViolationKind::Unreachable => ViolationKind::Unreachable,
+        kinematics::ViolationKind::Position => ViolationKind::Position,
+        kinematics::ViolationKind::Velocity => ViolationKind::Velocity,
+        kinematics::ViolationKind::Acceleration => ViolationKind::Acceleration,
+    };
+    let unreachable = kind == ViolationKind::Unreachable;
+    Violation {
+        stage,
+        time_s: v.time_s,
+        joint: (!unreachable).then_some(v.joint),
+        kind,
+        value: (!unreachable).then_some(v.value),
+        limit: (!unreachable).then_some(v.limit),
+        note: None,
+    }
+}
+
+/// Checks a flange trajectory sampled every `dt_s`: IK along the path from `seed`, joint
+/// positions, speeds and accelerations within `limits`.
+pub fn check_poses(
+    poses: &[Isometry3<f64>],
+    dt_s: f64,
+    seed: &Joints,
+    limits: &JointLimits,
+) -> Result<Feasibility> {
+    match kinematics::check_trajectory(poses, dt_s, seed, limits) {
+        Ok(_) => Ok(Feasibility::Feasible),
+        Err(ur_rtde::Error::Infeasible(v)) => Ok(Feasibility::Infeasible(from_kinematics(
+            Stage::PreCheck,
+            &v,
+        ))),
+        Err(e) => Err(Error::robot("the kinematics check", e)),
+    }
+}
+
+/// Sets θ on the working copy `work` and returns the run's number of `dt_s` steps.
+pub fn set_theta(work: &mut CartesianDmp, theta: Theta, dt_s: f64) -> Result<usize> {
+    work.set_theta(theta).map_err(|e| {
+        Error::dmp(
+            format!(
+                "θ = {}",
+                crate::theta::format(&crate::theta::to_array(theta))
+            ),
+            e,
+        )
+    })?;
+    work.steps_to_end(dt_s)
+        .map_err(|e| Error::dmp("the run's length", e))
+}
+
+/// The rollout of `work` with θ from the hand's `q0`, the hand at run time `t` given by
+/// `hand`, as flange poses.
+fn rollout_poses(
+    work: &mut CartesianDmp,
+    theta: Theta,
+    dt_s: f64,
+    q0: nalgebra::UnitQuaternion<f64>,
+    hand: impl FnMut(f64) -> nalgebra::UnitQuaternion<f64>,
+) -> Result<Vec<Isometry3<f64>>> {
+    let n = set_theta(work, theta, dt_s)?;
+    let roll = work
+        .rollout(&q0, dt_s, n, hand)
+        .map_err(|e| Error::dmp("the rollout", e))?;
+    Ok(roll
+        .samples
+        .iter()
+        .map(|s| Isometry3::from_parts(s.position.into(), s.orientation))
+        .collect())
+}
+
+/// The nominal rollout of `model` with θ (a still hand) at `dt_s`, as flange poses. `work` is
+/// the caller's working copy of the model (θ is set on it).
+pub fn nominal_poses(
+    work: &mut CartesianDmp,
+    theta: Theta,
+    dt_s: f64,
+) -> Result<Vec<Isometry3<f64>>> {
+    let (q_start, _) = work.start_goal_orientation();
+    rollout_poses(work, theta, dt_s, q_start, |_| q_start)
+}
+
+/// The rollout of `model` with θ driven by a replayed hand trace, as flange poses.
+pub fn hand_poses(
+    work: &mut CartesianDmp,
+    theta: Theta,
+    dt_s: f64,
+    mut hand: crate::hand::CsvHand,
+) -> Result<Vec<Isometry3<f64>>> {
+    let q0 = hand.first();
+    rollout_poses(work, theta, dt_s, q0, |t| hand.at(t).quat)
+}
+
+/// Checks before a run that θ is feasible on the UR5e: the nominal rollout (still hand) at
+/// `dt_s`, IK along the path from `seed`, joint positions, speeds and accelerations.
+///
+/// # Examples
+/// ```
+/// use copaint::feasibility::{check_theta, Feasibility};
+/// let mut model = copaint::model::demo_model()?;
+/// let seed = copaint::cell::start_joints(&model, &ur_rtde::sim::SimConfig::default().initial_q,
+///     &ur_rtde::kinematics::JointLimits::ur5e())?;
+/// let th = copaint::theta::parse("0.05,0.5,1.2")?;
+/// let f = check_theta(&mut model, th, 0.002, &seed, &ur_rtde::kinematics::JointLimits::ur5e())?;
+/// assert_eq!(f, Feasibility::Feasible);
+/// # Ok::<(), copaint::Error>(())
+/// ```
+pub fn check_theta(
+    work: &mut CartesianDmp,
+    theta: Theta,
+    dt_s: f64,
+    seed: &Joints,
+    limits: &JointLimits,
+) -> Result<Feasibility> {
+    let poses = nominal_poses(work, theta, dt_s)?;
+    check_poses(&poses, dt_s, seed, limits)
+}
+
+/// A violation of the 500 Hz loop at run time `time_s` from a `ur-rtde` limit error (a
+/// position or speed beyond its limit, an unreachable pose); `None` for any other error.
+pub fn from_limit_error(time_s: f64, e: &ur_rtde::Error) -> Option<Violation> {
+    let (kind, joint, value, limit) = match e {
+        ur_rtde::Error::Unreachable { .. } => (ViolationKind::Unreachable, None, None, None),
+        ur_rtde::Error::OutOfLimits {
+            what,
+            joint,
+            value,
+            min,
+            max,
+        } => {
+            let kind = if what.contains("speed") {
+                ViolationKind::Velocity
+            } else {
+                ViolationKind::Position
+            };
+            let limit = if *value < *min { *min } else { *max };
+            (kind, Some(*joint), Some(*value), Some(limit))
+        }
+        ur_rtde::Error::NonFinite { joint, value, .. } => {
+            (ViolationKind::Position, Some(*joint), Some(*value), None)
+        }
+        _ => return None,
+    };
+    Some(Violation {
+        stage: Stage::Run,
+        time_s,
+        joint,
+        kind,
+        value,
+        limit,
+        note: None,
+    })
+}

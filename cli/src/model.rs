@@ -1,0 +1,122 @@
+//! DMP models: the embedded c-shaped demonstration placed in the UR5e's reach, models read
+//! from `copaint dmp learn`'s JSON, demonstrations read from CSV, and a model's identity (what
+//! a session record compares on resume).
+
+use crate::error::{Error, Result};
+use dmps::{CartesianDmp, Demonstration, DmpError};
+use std::path::Path;
+
+/// The taught c-shaped demonstration shipped with the CLI (8 s at 500 Hz).
+pub const DEMO_CSV: &str = include_str!("../data/c_shape_demo.csv");
+
+/// The identity of the embedded model in a session record.
+pub const EMBEDDED_MODEL: &str = "embedded c-shaped demo";
+
+/// Where the demo places the taught path in the UR5e's workspace: a translation of the
+/// demonstration (m, base frame). The shared c-shaped demonstration starts at
+/// (0.712, 0.4, 0.712), beyond the UR5e's reach with that orientation, and elsewhere its path
+/// grazes the wrist and elbow singularities. This translation was chosen by a grid search
+/// (0.1 m steps) over the analytic IK: the whole path, and the path tilted by ±0.5 rad about
+/// the base x and z axes (what the hand can ask for), stays reachable, and at the fastest
+/// θ (T = 10 s) the peak joint speed and acceleration stay below 17 % of the UR5e limits.
+pub const DEMO_PLACEMENT_M: [f64; 3] = [-0.7, 0.3, -0.2];
+
+/// A demonstration from trajectory columns, translated by `place` (m); sample errors name
+/// `path` and the line (the header is line 1).
+pub fn demonstration(
+    path: &Path,
+    traj: &crate::trace::Trajectory,
+    place: [f64; 3],
+) -> Result<Demonstration> {
+    let mut pos = traj
+        .pos
+        .clone()
+        .ok_or_else(|| Error::file(path, 1, "a demonstration needs the columns x,y,z"))?;
+    for p in &mut pos {
+        for (v, d) in p.iter_mut().zip(place) {
+            *v += d;
+        }
+    }
+    let quat = traj
+        .quat
+        .as_ref()
+        .ok_or_else(|| Error::file(path, 1, "a demonstration needs the columns qx,qy,qz,qw"))?;
+    Demonstration::from_xyzw(&traj.t, &pos, quat).map_err(|e| located(path, &e))
+}
+
+/// Maps a sample-indexed [`DmpError`] to `FILE:LINE: column …` (the header is line 1).
+fn located(path: &Path, e: &DmpError) -> Error {
+    let at = |index: usize, what: String| Error::file(path, index as u64 + 2, what);
+    match e {
+        DmpError::NonIncreasingTime { index, .. } => at(*index, format!("column `t`: {e}")),
+        DmpError::NonUnitQuaternion { index, .. } => {
+            at(*index, format!("columns `qx,qy,qz,qw`: {e}"))
+        }
+        DmpError::NonFinite { field, index, .. } => at(*index, format!("column `{field}`: {e}")),
+        _ => Error::file(path, 0, e.to_string()),
+    }
+}
+
+/// Parses `--place DX,DY,DZ` (m).
+///
+/// # Examples
+/// ```
+/// assert_eq!(copaint::model::parse_place("-0.7,0.3,-0.2")?, [-0.7, 0.3, -0.2]);
+/// assert!(copaint::model::parse_place("1,2").is_err());
+/// # Ok::<(), copaint::Error>(())
+/// ```
+pub fn parse_place(s: &str) -> Result<[f64; 3]> {
+    let bad = |why: &str| Error::invalid("--place", s, why);
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| bad("expected DX,DY,DZ in metres"))
+        })
+        .collect::<Result<_>>()?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|d| d.is_finite() && d.abs() <= 5.0) => Ok([*x, *y, *z]),
+        [_, _, _] => Err(bad("each offset must be finite and within ±5 m")),
+        _ => Err(bad("expected three values DX,DY,DZ")),
+    }
+}
+
+/// Learns the embedded demonstration, placed by [`DEMO_PLACEMENT_M`], with the default fit.
+///
+/// # Examples
+/// ```
+/// let m = copaint::model::demo_model()?;
+/// assert!((m.demo_duration_s() - 8.0).abs() < 0.01);
+/// # Ok::<(), copaint::Error>(())
+/// ```
+pub fn demo_model() -> Result<CartesianDmp> {
+    let path = Path::new("c_shape_demo.csv");
+    let traj = crate::trace::parse_trajectory(path, DEMO_CSV.as_bytes())?;
+    let demo = demonstration(path, &traj, DEMO_PLACEMENT_M)?;
+    CartesianDmp::learn(
+        &demo,
+        &dmps::LearnSettings::default(),
+        dmps::DmpSettings::default(),
+    )
+    .map_err(|e| Error::dmp("learning the embedded demo", e))
+}
+
+/// Reads a model written by `copaint dmp learn`; errors name the file and line.
+pub fn load_model(path: &Path) -> Result<CartesianDmp> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
+    serde_json::from_str(&text)
+        .map_err(|e| Error::file(path, e.line() as u64, format!("not a copaint model: {e}")))
+}
+
+/// A model file's identity for a session record: FNV-1a of its bytes (the same model under
+/// another name is the same model).
+pub fn model_id(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io("reading", path, e))?;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    Ok(format!("model fnv1a:{h:016x}"))
+}
