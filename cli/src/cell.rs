@@ -287,7 +287,19 @@ fn move_to(
         "the start pose",
         cfg.limits.check_position("start pose", target),
     )?;
-    let from = current_joints(ctrl)?;
+    // Start from rest: a servo stream that begins while the arm still moves (after a
+    // stopped run) implies an instant stop, which ur-rtde refuses.
+    let mut from = current_joints(ctrl)?;
+    for _ in 0..(5.0 * cfg.rate_hz) as usize {
+        if ctrl
+            .last_state()
+            .and_then(|s| s.actual_qd)
+            .is_some_and(|qd| qd.iter().all(|v| v.abs() < 1e-3))
+        {
+            break;
+        }
+        from = current_joints(ctrl)?;
+    }
     let dist = from
         .iter()
         .zip(target)
@@ -403,11 +415,18 @@ fn run_loop(
             );
             break;
         }
-        // 4. Stream the target; the robot's next state comes back.
-        let s = ctl(
-            &format!("cycle {k}, t = {t:.3} s: servo_j"),
-            ctrl.step_servo_j(&q, &cfg.servo),
-        )?;
+        // 4. Stream the target; the robot's next state comes back. ur-rtde refuses a target
+        //    beyond the speed or acceleration limits before sending it.
+        let s = match ctrl.step_servo_j(&q, &cfg.servo) {
+            Err(ur_rtde::Error::Infeasible(v)) => {
+                violation = Some(Violation {
+                    time_s: t,
+                    ..feasibility::from_kinematics(feasibility::Stage::Run, &v)
+                });
+                break;
+            }
+            r => ctl(&format!("cycle {k}, t = {t:.3} s: servo_j"), r)?,
+        };
         if let Some(v) = s.actual_tcp_pose {
             actual = kinematics::vector_to_pose(&v);
         }

@@ -137,7 +137,8 @@ impl Feasibility {
     }
 }
 
-fn from_kinematics(stage: Stage, v: &kinematics::Violation) -> Violation {
+/// A `ur-rtde` violation found at `stage`.
+pub fn from_kinematics(stage: Stage, v: &kinematics::Violation) -> Violation {
     let kind = match v.kind {
         kinematics::ViolationKind::Unreachable => ViolationKind::Unreachable,
         kinematics::ViolationKind::Position => ViolationKind::Position,
@@ -164,14 +165,14 @@ pub fn check_poses(
     seed: &Joints,
     limits: &JointLimits,
 ) -> Result<Feasibility> {
-    match kinematics::check_trajectory(poses, dt_s, seed, limits) {
-        Ok(_) => Ok(Feasibility::Feasible),
-        Err(ur_rtde::Error::Infeasible(v)) => Ok(Feasibility::Infeasible(from_kinematics(
-            Stage::PreCheck,
-            &v,
-        ))),
-        Err(e) => Err(Error::robot("the kinematics check", e)),
-    }
+    let check = kinematics::check_trajectory(poses, dt_s, seed, limits)
+        .map_err(|e| Error::robot("the kinematics check", e))?;
+    Ok(match check.status {
+        kinematics::Feasibility::Feasible => Feasibility::Feasible,
+        kinematics::Feasibility::Infeasible(v) => {
+            Feasibility::Infeasible(from_kinematics(Stage::PreCheck, &v))
+        }
+    })
 }
 
 /// Sets θ on the working copy `work` and returns the run's number of `dt_s` steps.
