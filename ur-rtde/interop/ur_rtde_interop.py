@@ -7,6 +7,8 @@ never by wall-clock time.
 
     python ur-rtde/interop/ur_rtde_interop.py [HOST]
 """
+import math
+import os
 import sys
 import time
 
@@ -114,6 +116,100 @@ q_sp = rr.getActualQ()
 check(q_sp[5] - q_end[5] > 0.02, f"speedJ moved joint 5 by {q_sp[5] - q_end[5]:.3f} rad")
 qd = rr.getActualQd()
 check(max(abs(x) for x in qd) < 1e-6, "speedStop brought the joints to rest")
+
+# getForwardKinematics / getInverseKinematics against the golden vectors of the independent
+# ur-analytic-ik package (tests/data/ur5e_golden.txt), to 1e-6.
+def golden(limit=40):
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "data", "ur5e_golden.txt")
+    rows = []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            v = [float(x) for x in line.split()]
+            n = int(v[22])
+            sols = [v[23 + 6 * k: 29 + 6 * k] for k in range(n)]
+            rows.append((v[:6], v[6:22], sols))
+            if len(rows) == limit:
+                break
+    return rows
+
+
+def rotation_of(pose):
+    """3x3 rotation of a UR pose [x, y, z, rx, ry, rz] (Rodrigues)."""
+    rx, ry, rz = pose[3:]
+    th = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if th < 1e-15:
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    kx, ky, kz = rx / th, ry / th, rz / th
+    c, s_, v = math.cos(th), math.sin(th), 1 - math.cos(th)
+    return [
+        [kx * kx * v + c, kx * ky * v - kz * s_, kx * kz * v + ky * s_],
+        [ky * kx * v + kz * s_, ky * ky * v + c, ky * kz * v - kx * s_],
+        [kz * kx * v - ky * s_, kz * ky * v + kx * s_, kz * kz * v + c],
+    ]
+
+
+def pose_error(pose, t):
+    r = rotation_of(pose)
+    e = max(abs(pose[i] - t[4 * i + 3]) for i in range(3))
+    return max(e, max(abs(r[i][j] - t[4 * i + j]) for i in range(3) for j in range(3)))
+
+
+def pose_of(t):
+    """UR pose [x, y, z, rx, ry, rz] of a row-major 4x4 transform."""
+    r = [[t[4 * i + j] for j in range(3)] for i in range(3)]
+    c = max(-1.0, min(1.0, (r[0][0] + r[1][1] + r[2][2] - 1) / 2))
+    th = math.acos(c)
+    if th < 1e-12:
+        return [t[3], t[7], t[11], 0.0, 0.0, 0.0]
+    if math.pi - th < 1e-6:
+        raise ValueError("near pi")
+    k = [(r[2][1] - r[1][2]), (r[0][2] - r[2][0]), (r[1][0] - r[0][1])]
+    f = th / (2 * math.sin(th))
+    return [t[3], t[7], t[11]] + [f * x for x in k]
+
+
+def wrapped(a, b):
+    return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+
+
+# getForwardKinematics() of the arm moved to golden configurations; getInverseKinematics of
+# golden poses is one of the golden solutions. (ur_rtde 1.6.5 sends getForwardKinematics(q, tcp)
+# as 12 doubles on a 6-double input recipe, so its tcp argument never reaches a controller: the
+# simulator reads the recipe's fields and logs the rest.)
+rows = golden()
+fk_err = 0.0
+for q, t, _ in rows[1:6]:
+    rc.moveJ(q, 3.0, 10.0)
+    fk_err = max(fk_err, pose_error(rc.getForwardKinematics(), t))
+check(fk_err < 1e-6, f"getForwardKinematics() at 5 golden configurations agrees with ur-analytic-ik to 1e-6 (max {fk_err:.1e})")
+ik_err = 0.0
+tested = 0
+for q, t, sols in rows[1:]:
+    try:
+        pose = pose_of(t)
+    except ValueError:
+        continue
+    sol = rc.getInverseKinematics(pose, q)
+    ik_err = max(ik_err, min(max(wrapped(a, b) for a, b in zip(sol, g)) for g in sols))
+    tested += 1
+check(tested > 20 and ik_err < 1e-6, f"getInverseKinematics(pose, qnear) is a golden solution to 1e-6 ({tested} poses, max {ik_err:.1e})")
+q_now = rr.getActualQ()
+flange = rc.getForwardKinematics()
+check(max(abs(a - b) for a, b in zip(flange, rr.getActualTCPPose())) < 1e-9, "getForwardKinematics() is actual_TCP_pose")
+rc.setTcp([0.0, 0.0, 0.1, 0.0, 0.0, 0.0])
+time.sleep(0.05)
+tcp = rr.getActualTCPPose()
+z_axis = [row[2] for row in rotation_of(flange)]
+expect = [flange[i] + 0.1 * z_axis[i] for i in range(3)]
+err = max(abs(tcp[i] - expect[i]) for i in range(3))
+check(err < 1e-9, f"setTcp: actual_TCP_pose is 0.1 m along the flange z axis (err {err:.1e})")
+back = rc.getInverseKinematics(tcp, q_now)
+err = max(abs(a - b) for a, b in zip(back, q_now))
+check(err < 1e-6, f"getInverseKinematics honours the TCP (err {err:.1e})")
+rc.setTcp([0.0] * 6)
+time.sleep(0.05)
 
 # A 1 rad servoJ jump: the controller makes a protective stop; unlock only after 5 s.
 q_now = rr.getActualQ()

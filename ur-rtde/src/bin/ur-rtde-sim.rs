@@ -91,6 +91,10 @@ fn main() -> ExitCode {
                 }
             );
             sim.wait();
+            // The controller log (programs refused, protective stops, malformed packages).
+            for line in sim.log() {
+                eprintln!("ur-rtde-sim log: {line}");
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {

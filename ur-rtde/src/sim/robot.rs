@@ -469,6 +469,8 @@ pub(crate) struct Robot {
     pub exact_delivery: bool,
     /// Power, brakes, remote control, safety.
     pub modes: Modes,
+    /// The active TCP offset from the flange (`set_tcp`; the identity by default).
+    pub tcp: Option<nalgebra::Isometry3<f64>>,
     /// The servo stream the controller checks (position, speed, acceleration), and the cycle
     /// of its last target.
     pub servo_check: Option<(TargetMonitor, u64)>,
@@ -546,6 +548,7 @@ impl Robot {
             exact_delivery: false,
             modes: Modes::new(modes),
             servo_check: None,
+            tcp: None,
         };
         r.update_cartesian(0.0);
         r
@@ -553,7 +556,7 @@ impl Robot {
 
     fn update_cartesian(&mut self, dt: f64) {
         let frames = fk_frames(&self.s.q);
-        let pose = pose_to_vector(&fk(&self.s.q));
+        let pose = pose_to_vector(&self.tcp_of(&self.s.q));
         if dt > 0.0 {
             for i in 0..3 {
                 self.s.tcp_speed[i] = (pose[i] - self.s.tcp_pose[i]) / dt;
@@ -566,6 +569,29 @@ impl Robot {
         self.s.tcp_pose = pose;
         let e = frames[2];
         self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
+    }
+
+    /// The TCP pose of joints `q` with the active TCP offset.
+    fn tcp_of(&self, q: &Joints) -> nalgebra::Isometry3<f64> {
+        match &self.tcp {
+            Some(t) => fk(q) * t,
+            None => fk(q),
+        }
+    }
+
+    /// `get_inverse_kin(pose, qnear)` with the active TCP: the flange pose is
+    /// `pose · tcp⁻¹`; the solution within the limits nearest to `qnear`.
+    fn inverse_kin(&self, pose: &[f64; 6], qnear: &Joints) -> Option<Joints> {
+        let target = vector_to_pose(pose);
+        let flange = match &self.tcp {
+            Some(t) => target * t.inverse(),
+            None => target,
+        };
+        ik_nearest(&flange, qnear, &self.limits).ok()
+    }
+
+    fn write_out_doubles(&mut self, off: usize, v: &[f64; 6]) {
+        self.s.out_double[off..off + 6].copy_from_slice(v);
     }
 
     /// Adds a line to the controller log.
@@ -967,8 +993,7 @@ impl Robot {
                 2 | 3 => {
                     // moveJ_IK, moveL: joint-space move to the IK solution nearest the current q
                     // (moveL's straight tool line is not emulated).
-                    let pose = vector_to_pose(&q6(self));
-                    if let Ok(goal) = ik_nearest(&pose, &self.s.q, &self.limits) {
+                    if let Some(goal) = self.inverse_kin(&q6(self), &self.s.q) {
                         self.motion = Motion::MoveJ {
                             goal,
                             v: finite_or(d(self, 6), 1.05),
@@ -994,6 +1019,44 @@ impl Robot {
                             armed_tick: self.s.tick,
                         });
                     }
+                }
+                29 => {
+                    // setTcp: the pose of the TCP in the flange frame.
+                    let p = q6(self);
+                    if p.iter().all(|x| x.is_finite()) {
+                        let t = vector_to_pose(&p);
+                        self.tcp = (p != [0.0; 6]).then_some(t);
+                    }
+                }
+                30 | 46 => {
+                    // getInverseKinematics(x, qnear) / (x): joint solution in out 0..5.
+                    let pose = q6(self);
+                    let qnear = if cmd == 30 {
+                        std::array::from_fn(|j| d(self, 6 + j))
+                    } else {
+                        self.s.q
+                    };
+                    let qnear = if qnear.iter().all(|x| x.is_finite()) {
+                        qnear
+                    } else {
+                        self.s.q
+                    };
+                    match self.inverse_kin(&pose, &qnear) {
+                        Some(q) => self.write_out_doubles(off, &q),
+                        None => self.log(format!("get_inverse_kin: no solution for {pose:?}")),
+                    }
+                }
+                43 | 44 => {
+                    // getForwardKinematics() / (q, tcp_offset): the pose in out 0..5.
+                    let pose = if cmd == 44 {
+                        let q = q6(self);
+                        let tcp: [f64; 6] = std::array::from_fn(|j| d(self, 6 + j));
+                        fk(&q) * vector_to_pose(&tcp)
+                    } else {
+                        self.tcp_of(&self.s.q)
+                    };
+                    let v = pose_to_vector(&pose);
+                    self.write_out_doubles(off, &v);
                 }
                 31 => {
                     // triggerProtectiveStop: the script's protective_stop().

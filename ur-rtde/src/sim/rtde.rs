@@ -186,6 +186,12 @@ impl Conn {
     }
 
     fn text(&self, level: MessageLevel, msg: &str) -> bool {
+        if level != MessageLevel::Error {
+            // Errors are logged by the caller with their context.
+            self.shared
+                .robot()
+                .log(format!("RTDE {level:?} sent: {msg}"));
+        }
         let mut message = msg.to_owned();
         message.truncate(250);
         self.send(&Reply::TextMessage(TextMessage {
@@ -355,6 +361,11 @@ impl Conn {
         } else {
             0
         };
+        if id == 0 {
+            self.shared
+                .robot()
+                .log(format!("RTDE: input setup refused: {names:?} -> {types:?}"));
+        }
         self.send(&Reply::SetupInputs {
             recipe_id: id,
             types,
@@ -377,7 +388,17 @@ impl Conn {
             );
         };
         let need: usize = setup.types.iter().map(|t| t.size()).sum();
-        if payload.len() != need {
+        if payload.len() > need {
+            // ur_rtde 1.6.5 sends getForwardKinematics(q, tcp) — 12 doubles — on a recipe of
+            // 6: the recipe's fields are read from the front, the rest is logged, not sent
+            // back (an M in the stream makes ur_rtde skip its reply).
+            let mut r = self.shared.robot();
+            r.counters.protocol_errors += 1;
+            r.log(format!(
+                "RTDE: data package for input recipe {recipe_id}: {} bytes, recipe needs {need}; the rest ignored",
+                payload.len()
+            ));
+        } else if payload.len() != need {
             self.shared.robot().counters.protocol_errors += 1;
             return self.text(
                 MessageLevel::Warning,
