@@ -211,6 +211,30 @@ check(err < 1e-6, f"getInverseKinematics honours the TCP (err {err:.1e})")
 rc.setTcp([0.0] * 6)
 time.sleep(0.05)
 
+# moveL: the TCP stays on the straight line (within 1 mm) and reaches the target.
+start = rr.getActualTCPPose()
+goal_l = [start[0] + 0.15, start[1] - 0.10, start[2] - 0.05] + list(start[3:])
+rc.moveL(goal_l, 0.25, 1.2, True)
+path = []
+end_t = time.time() + 5.0
+while time.time() < end_t:
+    p_ = rr.getActualTCPPose()
+    path.append(p_)
+    if max(abs(a - b) for a, b in zip(p_[:3], goal_l[:3])) < 1e-6:
+        break
+    time.sleep(0.004)
+d = [goal_l[i] - start[i] for i in range(3)]
+n = math.sqrt(sum(x * x for x in d))
+off = 0.0
+for p_ in path:
+    w = [p_[i] - start[i] for i in range(3)]
+    t_ = sum(w[i] * d[i] for i in range(3)) / n
+    off = max(off, math.sqrt(max(0.0, sum(x * x for x in w) - t_ * t_)))
+check(len(path) > 20, f"moveL sampled {len(path)} poses on the way")
+check(off < 1e-3, f"moveL: the TCP within 1 mm of the straight line (max {off * 1000:.4f} mm)")
+end_p = rr.getActualTCPPose()
+check(max(abs(a - b) for a, b in zip(end_p[:3], goal_l[:3])) < 1e-6, "moveL reached the target")
+
 # A 1 rad servoJ jump: the controller makes a protective stop; unlock only after 5 s.
 q_now = rr.getActualQ()
 jump = list(q_now)

@@ -88,6 +88,22 @@ fn raw_upload(s: &SimHandle) {
     .unwrap();
 }
 
+/// Starts the simulator's emulation of ur_rtde's `rtde_control` script and waits until it runs.
+fn run_ur_rtde_script(s: &SimHandle) {
+    upload(
+        "127.0.0.1",
+        s.script_addr().port(),
+        "def rtde_control():\n  # emulated\nend\n",
+        ClientConfig::default(),
+    )
+    .unwrap();
+    let t0 = Instant::now();
+    while s.snapshot().runtime_state != 2 {
+        assert!(t0.elapsed() < Duration::from_secs(2));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// The modes an RTDE client sees.
 fn modes(s: &SimHandle) -> (i32, i32, i32, u32) {
     let mut c =
@@ -330,18 +346,7 @@ fn a_joint_limit_and_trigger_protective_stop_stop_the_program() {
         ..SimConfig::ephemeral()
     })
     .unwrap();
-    upload(
-        "127.0.0.1",
-        s.script_addr().port(),
-        "def rtde_control():\n  # emulated\nend\n",
-        ClientConfig::default(),
-    )
-    .unwrap();
-    let t0 = Instant::now();
-    while s.snapshot().runtime_state != 2 {
-        assert!(t0.elapsed() < Duration::from_secs(2));
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    run_ur_rtde_script(&s);
     let mut c =
         RtdeClient::connect("127.0.0.1", s.rtde_addr().port(), ClientConfig::default()).unwrap();
     let inputs = c.setup_inputs(&["input_int_register_0"]).unwrap();
@@ -374,4 +379,62 @@ fn shutdown_stops_the_simulator() {
     let t0 = Instant::now();
     s.wait();
     assert!(t0.elapsed() < Duration::from_secs(2));
+}
+
+/// ur_rtde's moveL (command 3 of its control script, registers written directly): the TCP
+/// stays within 1 mm of the straight line and reaches the target.
+#[test]
+fn move_l_keeps_the_tool_on_the_straight_line() {
+    let s = Simulator::start(SimConfig::ephemeral()).unwrap();
+    run_ur_rtde_script(&s);
+    let mut c =
+        RtdeClient::connect("127.0.0.1", s.rtde_addr().port(), ClientConfig::default()).unwrap();
+    let mut names = vec![
+        "input_int_register_0".to_owned(),
+        "input_int_register_1".to_owned(),
+    ];
+    names.extend((0..8).map(|r| format!("input_double_register_{r}")));
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let inputs = c.setup_inputs(&names).unwrap();
+    c.setup_outputs(&["actual_TCP_pose", "output_int_register_0"], 500.0)
+        .unwrap();
+    c.start().unwrap();
+    let start = s.snapshot().tcp_pose;
+    let mut goal = start;
+    goal[0] += 0.15;
+    goal[1] -= 0.10;
+    goal[2] -= 0.05;
+    let mut v = vec![Value::Int32(3), Value::Int32(1)];
+    v.extend(goal.iter().map(|x| Value::Double(*x)));
+    v.extend([Value::Double(0.25), Value::Double(1.2)]);
+    c.send(&inputs, &v).unwrap();
+    let d: Vec<f64> = (0..3).map(|i| goal[i] - start[i]).collect();
+    let n = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (mut off, mut samples, mut last) = (0.0f64, 0, start);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(5) {
+        let p = c.receive().unwrap().vector6("actual_TCP_pose").unwrap();
+        let w: Vec<f64> = (0..3).map(|i| p[i] - start[i]).collect();
+        let along = w.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>() / n;
+        off = off.max(
+            (w.iter().map(|x| x * x).sum::<f64>() - along * along)
+                .max(0.0)
+                .sqrt(),
+        );
+        samples += 1;
+        last = p;
+        if (0..3).all(|i| (p[i] - goal[i]).abs() < 1e-9) {
+            break;
+        }
+    }
+    assert!(samples > 100, "{samples} samples on the way");
+    assert!(off < 1e-3, "{} mm off the line", off * 1e3);
+    assert!(
+        (0..6).all(|i| (last[i] - goal[i]).abs() < 1e-9),
+        "{last:?} vs {goal:?}"
+    );
+    // The log has the command as received.
+    assert!(s.received_targets().iter().any(
+        |r| matches!(r.command, ur_rtde::sim::TargetCommand::MoveL { pose, .. } if pose == goal)
+    ));
 }

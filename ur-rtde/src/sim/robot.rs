@@ -70,6 +70,18 @@ pub(crate) enum Motion {
     Stop {
         a: f64,
     },
+    /// `movel`: the TCP on the straight line from `from` to `to` (rotation slerped along),
+    /// a trapezoidal profile on the path with speed `v` and acceleration `a` (m/s, m/s²; rad/s
+    /// and rad/s² for a pure rotation); `s` and `sd` are the path position and speed.
+    MoveL {
+        from: nalgebra::Isometry3<f64>,
+        to: nalgebra::Isometry3<f64>,
+        length: f64,
+        v: f64,
+        a: f64,
+        s: f64,
+        sd: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -990,9 +1002,30 @@ impl Robot {
                         blocking = !asynchronous;
                     }
                 }
-                2 | 3 => {
-                    // moveJ_IK, moveL: joint-space move to the IK solution nearest the current q
-                    // (moveL's straight tool line is not emulated).
+                3 => {
+                    // moveL: the tool on a straight line (checked by IK before it starts).
+                    let target = q6(self);
+                    if self.inverse_kin(&target, &self.s.q).is_some() {
+                        let from = self.tcp_of(&self.s.q);
+                        let to = vector_to_pose(&target);
+                        let dist = (to.translation.vector - from.translation.vector).norm();
+                        let angle = (to.rotation * from.rotation.inverse()).angle();
+                        self.motion = Motion::MoveL {
+                            from,
+                            to,
+                            length: if dist > 1e-9 { dist } else { angle },
+                            v: finite_or(d(self, 6), 0.25),
+                            a: finite_or(d(self, 7), 1.2),
+                            s: 0.0,
+                            sd: 0.0,
+                        };
+                        blocking = !asynchronous;
+                    } else {
+                        self.log(format!("movel: target {target:?} unreachable"));
+                    }
+                }
+                2 => {
+                    // moveJ_IK: joint-space move to the IK solution nearest the current q.
                     if let Some(goal) = self.inverse_kin(&q6(self), &self.s.q) {
                         self.motion = Motion::MoveJ {
                             goal,
@@ -1101,7 +1134,75 @@ impl Robot {
         }
     }
 
+    /// One cycle of a `movel`: the next path point, its IK nearest to the current joints;
+    /// a joint speed beyond the limits (a singularity on the line) is a protective stop.
+    fn step_movel(&mut self, now: Instant) {
+        let Motion::MoveL {
+            from,
+            to,
+            length,
+            v,
+            a,
+            s,
+            sd,
+        } = self.motion
+        else {
+            return;
+        };
+        let remaining = (length - s).max(0.0);
+        let sd_new = (sd + a * DT_S)
+            .min(v)
+            .min((2.0 * a * remaining).sqrt())
+            .max(0.0);
+        let mut s_new = (s + sd_new * DT_S).min(length);
+        if remaining <= sd_new * DT_S || remaining < 1e-12 {
+            s_new = length;
+        }
+        let u = if length > 0.0 { s_new / length } else { 1.0 };
+        let translation = from.translation.vector.lerp(&to.translation.vector, u);
+        let rotation = from
+            .rotation
+            .try_slerp(&to.rotation, u, 1e-12)
+            .unwrap_or(to.rotation);
+        let pose = nalgebra::Isometry3::from_parts(translation.into(), rotation);
+        let Some(q) = self.inverse_kin(&pose_to_vector(&pose), &self.s.q) else {
+            self.protective_stop(now, "movel: a point of the line is unreachable".into());
+            return;
+        };
+        let qd: Joints = std::array::from_fn(|j| (q[j] - self.s.q[j]) / DT_S);
+        if let Some(j) = (0..6).find(|&j| qd[j].abs() > self.limits.vel_max[j]) {
+            self.protective_stop(
+                now,
+                format!("movel: joint {j} speed {:.3} rad/s beyond its limit", qd[j]),
+            );
+            return;
+        }
+        self.s.qdd = std::array::from_fn(|j| (qd[j] - self.s.qd[j]) / DT_S);
+        self.s.qd = qd;
+        self.s.q = q;
+        self.s.target_q = q;
+        self.motion = if s_new >= length {
+            self.s.qd = [0.0; 6];
+            Motion::Idle
+        } else {
+            Motion::MoveL {
+                from,
+                to,
+                length,
+                v,
+                a,
+                s: s_new,
+                sd: sd_new,
+            }
+        };
+        self.update_cartesian(DT_S);
+    }
+
     fn integrate(&mut self, now: Instant) {
+        if matches!(self.motion, Motion::MoveL { .. }) {
+            self.step_movel(now);
+            return;
+        }
         let vmax = self.limits.vel_max;
         let amax = self.limits.acc_max;
         let old_qd = self.s.qd;
@@ -1109,7 +1210,8 @@ impl Robot {
         let mut acc = amax;
         let mut goal: Option<Joints> = None;
         match self.motion {
-            Motion::Idle => {}
+            // Handled by `step_movel` before this match.
+            Motion::Idle | Motion::MoveL { .. } => {}
             Motion::Servo {
                 target,
                 t_s,
