@@ -70,6 +70,18 @@ pub(crate) enum Motion {
     Stop {
         a: f64,
     },
+    /// `movel`: the TCP on the straight line from `from` to `to` (rotation slerped along),
+    /// a trapezoidal profile on the path with speed `v` and acceleration `a` (m/s, m/s²; rad/s
+    /// and rad/s² for a pure rotation); `s` and `sd` are the path position and speed.
+    MoveL {
+        from: nalgebra::Isometry3<f64>,
+        to: nalgebra::Isometry3<f64>,
+        length: f64,
+        v: f64,
+        a: f64,
+        s: f64,
+        sd: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -469,6 +481,8 @@ pub(crate) struct Robot {
     pub exact_delivery: bool,
     /// Power, brakes, remote control, safety.
     pub modes: Modes,
+    /// The active TCP offset from the flange (`set_tcp`; the identity by default).
+    pub tcp: Option<nalgebra::Isometry3<f64>>,
     /// The servo stream the controller checks (position, speed, acceleration), and the cycle
     /// of its last target.
     pub servo_check: Option<(TargetMonitor, u64)>,
@@ -546,6 +560,7 @@ impl Robot {
             exact_delivery: false,
             modes: Modes::new(modes),
             servo_check: None,
+            tcp: None,
         };
         r.update_cartesian(0.0);
         r
@@ -553,7 +568,7 @@ impl Robot {
 
     fn update_cartesian(&mut self, dt: f64) {
         let frames = fk_frames(&self.s.q);
-        let pose = pose_to_vector(&fk(&self.s.q));
+        let pose = pose_to_vector(&self.tcp_of(&self.s.q));
         if dt > 0.0 {
             for i in 0..3 {
                 self.s.tcp_speed[i] = (pose[i] - self.s.tcp_pose[i]) / dt;
@@ -566,6 +581,29 @@ impl Robot {
         self.s.tcp_pose = pose;
         let e = frames[2];
         self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
+    }
+
+    /// The TCP pose of joints `q` with the active TCP offset.
+    fn tcp_of(&self, q: &Joints) -> nalgebra::Isometry3<f64> {
+        match &self.tcp {
+            Some(t) => fk(q) * t,
+            None => fk(q),
+        }
+    }
+
+    /// `get_inverse_kin(pose, qnear)` with the active TCP: the flange pose is
+    /// `pose · tcp⁻¹`; the solution within the limits nearest to `qnear`.
+    fn inverse_kin(&self, pose: &[f64; 6], qnear: &Joints) -> Option<Joints> {
+        let target = vector_to_pose(pose);
+        let flange = match &self.tcp {
+            Some(t) => target * t.inverse(),
+            None => target,
+        };
+        ik_nearest(&flange, qnear, &self.limits).ok()
+    }
+
+    fn write_out_doubles(&mut self, off: usize, v: &[f64; 6]) {
+        self.s.out_double[off..off + 6].copy_from_slice(v);
     }
 
     /// Adds a line to the controller log.
@@ -964,11 +1002,31 @@ impl Robot {
                         blocking = !asynchronous;
                     }
                 }
-                2 | 3 => {
-                    // moveJ_IK, moveL: joint-space move to the IK solution nearest the current q
-                    // (moveL's straight tool line is not emulated).
-                    let pose = vector_to_pose(&q6(self));
-                    if let Ok(goal) = ik_nearest(&pose, &self.s.q, &self.limits) {
+                3 => {
+                    // moveL: the tool on a straight line (checked by IK before it starts).
+                    let target = q6(self);
+                    if self.inverse_kin(&target, &self.s.q).is_some() {
+                        let from = self.tcp_of(&self.s.q);
+                        let to = vector_to_pose(&target);
+                        let dist = (to.translation.vector - from.translation.vector).norm();
+                        let angle = (to.rotation * from.rotation.inverse()).angle();
+                        self.motion = Motion::MoveL {
+                            from,
+                            to,
+                            length: if dist > 1e-9 { dist } else { angle },
+                            v: finite_or(d(self, 6), 0.25),
+                            a: finite_or(d(self, 7), 1.2),
+                            s: 0.0,
+                            sd: 0.0,
+                        };
+                        blocking = !asynchronous;
+                    } else {
+                        self.log(format!("movel: target {target:?} unreachable"));
+                    }
+                }
+                2 => {
+                    // moveJ_IK: joint-space move to the IK solution nearest the current q.
+                    if let Some(goal) = self.inverse_kin(&q6(self), &self.s.q) {
                         self.motion = Motion::MoveJ {
                             goal,
                             v: finite_or(d(self, 6), 1.05),
@@ -994,6 +1052,44 @@ impl Robot {
                             armed_tick: self.s.tick,
                         });
                     }
+                }
+                29 => {
+                    // setTcp: the pose of the TCP in the flange frame.
+                    let p = q6(self);
+                    if p.iter().all(|x| x.is_finite()) {
+                        let t = vector_to_pose(&p);
+                        self.tcp = (p != [0.0; 6]).then_some(t);
+                    }
+                }
+                30 | 46 => {
+                    // getInverseKinematics(x, qnear) / (x): joint solution in out 0..5.
+                    let pose = q6(self);
+                    let qnear = if cmd == 30 {
+                        std::array::from_fn(|j| d(self, 6 + j))
+                    } else {
+                        self.s.q
+                    };
+                    let qnear = if qnear.iter().all(|x| x.is_finite()) {
+                        qnear
+                    } else {
+                        self.s.q
+                    };
+                    match self.inverse_kin(&pose, &qnear) {
+                        Some(q) => self.write_out_doubles(off, &q),
+                        None => self.log(format!("get_inverse_kin: no solution for {pose:?}")),
+                    }
+                }
+                43 | 44 => {
+                    // getForwardKinematics() / (q, tcp_offset): the pose in out 0..5.
+                    let pose = if cmd == 44 {
+                        let q = q6(self);
+                        let tcp: [f64; 6] = std::array::from_fn(|j| d(self, 6 + j));
+                        fk(&q) * vector_to_pose(&tcp)
+                    } else {
+                        self.tcp_of(&self.s.q)
+                    };
+                    let v = pose_to_vector(&pose);
+                    self.write_out_doubles(off, &v);
                 }
                 31 => {
                     // triggerProtectiveStop: the script's protective_stop().
@@ -1038,7 +1134,75 @@ impl Robot {
         }
     }
 
+    /// One cycle of a `movel`: the next path point, its IK nearest to the current joints;
+    /// a joint speed beyond the limits (a singularity on the line) is a protective stop.
+    fn step_movel(&mut self, now: Instant) {
+        let Motion::MoveL {
+            from,
+            to,
+            length,
+            v,
+            a,
+            s,
+            sd,
+        } = self.motion
+        else {
+            return;
+        };
+        let remaining = (length - s).max(0.0);
+        let sd_new = (sd + a * DT_S)
+            .min(v)
+            .min((2.0 * a * remaining).sqrt())
+            .max(0.0);
+        let mut s_new = (s + sd_new * DT_S).min(length);
+        if remaining <= sd_new * DT_S || remaining < 1e-12 {
+            s_new = length;
+        }
+        let u = if length > 0.0 { s_new / length } else { 1.0 };
+        let translation = from.translation.vector.lerp(&to.translation.vector, u);
+        let rotation = from
+            .rotation
+            .try_slerp(&to.rotation, u, 1e-12)
+            .unwrap_or(to.rotation);
+        let pose = nalgebra::Isometry3::from_parts(translation.into(), rotation);
+        let Some(q) = self.inverse_kin(&pose_to_vector(&pose), &self.s.q) else {
+            self.protective_stop(now, "movel: a point of the line is unreachable".into());
+            return;
+        };
+        let qd: Joints = std::array::from_fn(|j| (q[j] - self.s.q[j]) / DT_S);
+        if let Some(j) = (0..6).find(|&j| qd[j].abs() > self.limits.vel_max[j]) {
+            self.protective_stop(
+                now,
+                format!("movel: joint {j} speed {:.3} rad/s beyond its limit", qd[j]),
+            );
+            return;
+        }
+        self.s.qdd = std::array::from_fn(|j| (qd[j] - self.s.qd[j]) / DT_S);
+        self.s.qd = qd;
+        self.s.q = q;
+        self.s.target_q = q;
+        self.motion = if s_new >= length {
+            self.s.qd = [0.0; 6];
+            Motion::Idle
+        } else {
+            Motion::MoveL {
+                from,
+                to,
+                length,
+                v,
+                a,
+                s: s_new,
+                sd: sd_new,
+            }
+        };
+        self.update_cartesian(DT_S);
+    }
+
     fn integrate(&mut self, now: Instant) {
+        if matches!(self.motion, Motion::MoveL { .. }) {
+            self.step_movel(now);
+            return;
+        }
         let vmax = self.limits.vel_max;
         let amax = self.limits.acc_max;
         let old_qd = self.s.qd;
@@ -1046,7 +1210,8 @@ impl Robot {
         let mut acc = amax;
         let mut goal: Option<Joints> = None;
         match self.motion {
-            Motion::Idle => {}
+            // Handled by `step_movel` before this match.
+            Motion::Idle | Motion::MoveL { .. } => {}
             Motion::Servo {
                 target,
                 t_s,
