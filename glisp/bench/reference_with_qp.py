@@ -6,7 +6,8 @@ implementations (README, "What it says").
 
 Usage (after the venv of compare.py, plus `VENV/bin/pip install clarabel scipy`):
   VENV/bin/python glisp/bench/reference_with_qp.py SEEDS PROBLEM [LAMBDA]
-Prints the quartiles of the final gap f(x*) - f* over SEEDS seeds.
+Prints the quartiles of the final gap f(x*) - f* over SEEDS seeds and the share of seeds
+in the global basin (compare.in_global_basin).
 """
 import os
 import sys
@@ -21,7 +22,9 @@ import compare  # noqa: E402  (the suite and the reference's solve() loop)
 
 LAMBDA = float(sys.argv[3]) if len(sys.argv) > 3 else 1e-6
 F_STAR = {"camel": -1.031628453489877, "branin": 0.397887357729738,
-          "hartman3": -3.862782147820755, "paper3": 0.0}
+          "hartman3": -3.862782147820755, "paper3": 0.0, "levy4": 0.0,
+          "shekel4": -10.536409816692046, "michalewicz5": -4.687658179087,
+          "hartman6": -3.322368011415515}
 
 
 def qp_weights(self, M, n, I, Ieq, ibest):
@@ -66,10 +69,12 @@ def main():
         f_star = F_STAR.get(name)
         if f_star is None:  # the 1-D function: dense grid
             f_star = min(compare.one_d([x]) for x in np.linspace(-3, 3, 60001))
-        gaps = [compare.reference_run(f, lb, ub, budget, initial, s)[0] - f_star
-                for s in range(seeds)]
+        runs = [compare.reference_run(f, lb, ub, budget, initial, s) for s in range(seeds)]
+        gaps = [r[0] - f_star for r in runs]
+        basin = [compare.in_global_basin(name, f, r[1]) for r in runs]
         print(name, "reference with the QP, lambda", LAMBDA,
-              "gap q25/median/q75", np.percentile(gaps, [25, 50, 75]))
+              "gap q25/median/q75", np.percentile(gaps, [25, 50, 75]),
+              "in the global basin", "n/a" if basin[0] is None else f"{sum(basin)}/{seeds}")
 
 
 if __name__ == "__main__":

@@ -66,6 +66,75 @@ fn paper3(t: &[f64]) -> f64 {
     u * u + v * v + w * w + 0.5 * u * v - 0.3 * v * w
 }
 
+/// Levy in `d` dimensions (separable): minimum 0 at `x = 1`.
+fn levy(x: &[f64]) -> f64 {
+    let w = |v: f64| 1.0 + (v - 1.0) / 4.0;
+    let d = x.len();
+    let (w1, wd) = (w(x[0]), w(x[d - 1]));
+    let mid: f64 = x[..d - 1]
+        .iter()
+        .map(|&v| {
+            let wi = w(v);
+            (wi - 1.0).powi(2) * (1.0 + 10.0 * (PI * wi + 1.0).sin().powi(2))
+        })
+        .sum();
+    (PI * w1).sin().powi(2) + mid + (wd - 1.0).powi(2) * (1.0 + (2.0 * PI * wd).sin().powi(2))
+}
+
+/// Shekel with `m = 10` terms on `[0, 10]⁴`: minimum −10.5364 near `(4, 4, 4, 4)`.
+fn shekel(x: &[f64]) -> f64 {
+    const A: [[f64; 4]; 10] = [
+        [4.0, 4.0, 4.0, 4.0],
+        [1.0, 1.0, 1.0, 1.0],
+        [8.0, 8.0, 8.0, 8.0],
+        [6.0, 6.0, 6.0, 6.0],
+        [3.0, 7.0, 3.0, 7.0],
+        [2.0, 9.0, 2.0, 9.0],
+        [5.0, 5.0, 3.0, 3.0],
+        [8.0, 1.0, 8.0, 1.0],
+        [6.0, 2.0, 6.0, 2.0],
+        [7.0, 3.6, 7.0, 3.6],
+    ];
+    const C: [f64; 10] = [0.1, 0.2, 0.2, 0.4, 0.4, 0.6, 0.3, 0.7, 0.5, 0.5];
+    -(0..10)
+        .map(|i| {
+            let s: f64 = (0..4).map(|j| (x[j] - A[i][j]).powi(2)).sum();
+            1.0 / (s + C[i])
+        })
+        .sum::<f64>()
+}
+
+/// Michalewicz (`m = 10`, separable) on `[0, π]ᵈ`.
+fn michalewicz(x: &[f64]) -> f64 {
+    -x.iter()
+        .enumerate()
+        .map(|(i, &v)| v.sin() * ((i + 1) as f64 * v * v / PI).sin().powi(20))
+        .sum::<f64>()
+}
+
+/// Hartman-6 on `[0, 1]⁶`: minimum −3.32237.
+fn hartman6(x: &[f64]) -> f64 {
+    const A: [[f64; 6]; 4] = [
+        [10.0, 3.0, 17.0, 3.5, 1.7, 8.0],
+        [0.05, 10.0, 17.0, 0.1, 8.0, 14.0],
+        [3.0, 3.5, 1.7, 10.0, 17.0, 8.0],
+        [17.0, 8.0, 0.05, 10.0, 0.1, 14.0],
+    ];
+    const P: [[f64; 6]; 4] = [
+        [0.1312, 0.1696, 0.5569, 0.0124, 0.8283, 0.5886],
+        [0.2329, 0.4135, 0.8307, 0.3736, 0.1004, 0.9991],
+        [0.2348, 0.1451, 0.3522, 0.2883, 0.3047, 0.6650],
+        [0.4047, 0.8828, 0.8732, 0.5743, 0.1091, 0.0381],
+    ];
+    const C: [f64; 4] = [1.0, 1.2, 3.0, 3.2];
+    -(0..4)
+        .map(|i| {
+            let e: f64 = (0..6).map(|j| A[i][j] * (x[j] - P[i][j]).powi(2)).sum();
+            C[i] * (-e).exp()
+        })
+        .sum::<f64>()
+}
+
 fn problems() -> Vec<Problem> {
     // f* of the 1-D function: dense grid plus golden-section refinement.
     let mut x0 = -3.0;
@@ -124,6 +193,42 @@ fn problems() -> Vec<Problem> {
             budget: 15,
             initial: 6,
         },
+        Problem {
+            name: "levy4",
+            f: levy,
+            lower: vec![-10.0; 4],
+            upper: vec![10.0; 4],
+            f_star: 0.0,
+            budget: 60,
+            initial: 15,
+        },
+        Problem {
+            name: "shekel4",
+            f: shekel,
+            lower: vec![0.0; 4],
+            upper: vec![10.0; 4],
+            f_star: -10.536_409_816_692_05,
+            budget: 60,
+            initial: 15,
+        },
+        Problem {
+            name: "michalewicz5",
+            f: michalewicz,
+            lower: vec![0.0; 5],
+            upper: vec![PI; 5],
+            f_star: -4.687_658_179_087_82,
+            budget: 60,
+            initial: 15,
+        },
+        Problem {
+            name: "hartman6",
+            f: hartman6,
+            lower: vec![0.0; 6],
+            upper: vec![1.0; 6],
+            f_star: -3.322_368_011_415_515,
+            budget: 60,
+            initial: 15,
+        },
     ]
 }
 
@@ -136,6 +241,12 @@ fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(v) = var("GLIS_PSO_STALL") {
         s.pso.stall_iterations = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_MIN_DIST") {
+        s.min_distance = v.parse()?;
+    }
+    if let Some(v) = var("GLIS_PSO_TOL") {
+        s.pso.stall_tolerance = v.parse()?;
     }
     if let Some(v) = var("GLIS_PSO_PARTICLES") {
         s.pso.particles = v.parse()?;
@@ -198,6 +309,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "{}",
                 serde_json::json!({"impl": "rust", "problem": p.name, "seed": seed, "gap": gap,
+                    "best": best, "best_index": opt.best_index(),
+                    "scaled": opt.samples().iter().map(|s| s.scaled.clone()).collect::<Vec<_>>(),
                     "f_star": p.f_star, "active_s": active_s, "recal_s": recal_s,
                     "epsilons": opt.recalibrations().iter().map(|r| r.epsilon_after).collect::<Vec<_>>()})
             );
