@@ -222,12 +222,13 @@ def our_run(binary, name, seed):
 
 
 def share(flags):
-    return "n/a" if flags[0] is None else f"{sum(flags)}/{len(flags)}"
+    return "n/a" if any(v is None for v in flags) else f"{sum(flags)}/{len(flags)}"
 
 
 def main():
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    ours_only = "--ours-only" in sys.argv  # tuning runs: the reference's gaps from CACHE
+    # tuning runs: the reference's results from GLIS_REFERENCE_CACHE (blank where absent)
+    ours_only = "--ours-only" in sys.argv
     seeds = int(args[0]) if args else 30
     only = args[1].split(",") if len(args) > 1 and args[1] != "all" else None
     first = int(args[2]) if len(args) > 2 else 0
@@ -256,7 +257,9 @@ def main():
         for seed in range(first, first + seeds):
             ours = our_run(binary, name, seed)
             key = f"{name}/{seed}"
-            if ours_only:
+            if ours_only and key not in cache:
+                fb, xb, a, rc = math.nan, None, [], []
+            elif ours_only:
                 fb, xb, a, rc = cache[key]["f"], np.array(cache[key]["x"]), [], []
             else:
                 fb, xb, a, rc = reference_run(f, lb, ub, budget, initial, seed)
@@ -264,7 +267,7 @@ def main():
             r["ref_gap"].append(fb - ours["f_star"])
             r["ref_act"] += a
             r["ref_rec"] += rc
-            r["ref_in"].append(in_global_basin(name, f, xb))
+            r["ref_in"].append(None if xb is None else in_global_basin(name, f, xb))
             r["our_gap"].append(ours["gap"])
             r["our_act"] += ours["active_s"]
             r["our_rec"] += ours["recal_s"]

@@ -1,16 +1,20 @@
 //! Cost of one `ask` + `tell` (criterion): an active iteration and a recalibrating one on the
 //! paper's 3-D problem (N = 15, N̄ = 6), an active one with 40 samples and a recalibrating one
 //! with 32 samples (Hartman-3 budget, N = 50, N̄ = 15); the last two also with every QP solved
-//! by clarabel (`QpSolver::Clarabel`) for the ratio.
+//! by clarabel (`QpSolver::Clarabel`) for the ratio; and the largest iterations of the
+//! multi-modal suite: an active one with 59 samples and a recalibrating one with 48 samples
+//! in 6-D (Hartman-6 budget, N = 60, N̄ = 15).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use glis::{Answer, Bounds, Glisp, Preference, QpSolver, Settings};
 
+/// The paper's smooth 3-D function, extended by `Σ (θ_j − 0.3)²` beyond the third coordinate.
 fn f(t: &[f64]) -> f64 {
     let u = (t[0] - 0.045) / 0.04;
     let v = (t[1] - 0.55) / 0.2;
     let w = (t[2] - 1.15) / 0.25;
-    u * u + v * v + w * w + 0.5 * u * v - 0.3 * v * w
+    let rest: f64 = t[3..].iter().map(|x| (x - 0.3).powi(2)).sum();
+    u * u + v * v + w * w + 0.5 * u * v - 0.3 * v * w + rest
 }
 
 fn answer(q: &glis::Query) -> Answer {
@@ -22,8 +26,17 @@ fn answer(q: &glis::Query) -> Answer {
 }
 
 /// An optimiser state (JSON) with `samples` answered samples.
-fn prepared(budget: usize, initial: usize, samples: usize, qp_solver: QpSolver) -> String {
-    let b = Bounds::new(vec![0.02, 0.3, 1.0], vec![0.1, 0.7, 1.5]).unwrap();
+fn prepared(
+    dim: usize,
+    budget: usize,
+    initial: usize,
+    samples: usize,
+    qp_solver: QpSolver,
+) -> String {
+    let (mut lower, mut upper) = (vec![0.02, 0.3, 1.0], vec![0.1, 0.7, 1.5]);
+    lower.resize(dim, 0.0);
+    upper.resize(dim, 1.0);
+    let b = Bounds::new(lower, upper).unwrap();
     let s = Settings {
         budget,
         initial: Some(initial),
@@ -41,33 +54,52 @@ fn prepared(budget: usize, initial: usize, samples: usize, qp_solver: QpSolver) 
 fn bench(c: &mut Criterion) {
     let (act, ipm) = (QpSolver::ActiveSet, QpSolver::Clarabel);
     let cases = [
-        ("active ask+tell, paper 3-D, 9 samples", 15, 6, 9, act),
+        ("active ask+tell, paper 3-D, 9 samples", 3, 15, 6, 9, act),
         (
             "recalibrating ask+tell, paper 3-D, 12 samples",
+            3,
             15,
             6,
             12,
             act,
         ),
-        ("active ask+tell, 3-D, 40 samples", 50, 15, 40, act),
+        ("active ask+tell, 3-D, 40 samples", 3, 50, 15, 40, act),
         (
             "active ask+tell, 3-D, 40 samples, clarabel",
+            3,
             50,
             15,
             40,
             ipm,
         ),
-        ("recalibrating ask+tell, 3-D, 32 samples", 50, 15, 32, act),
+        (
+            "recalibrating ask+tell, 3-D, 32 samples",
+            3,
+            50,
+            15,
+            32,
+            act,
+        ),
         (
             "recalibrating ask+tell, 3-D, 32 samples, clarabel",
+            3,
             50,
             15,
             32,
             ipm,
         ),
+        ("active ask+tell, 6-D, 59 samples", 6, 60, 15, 59, act),
+        (
+            "recalibrating ask+tell, 6-D, 48 samples",
+            6,
+            60,
+            15,
+            48,
+            act,
+        ),
     ]
-    .map(|(name, budget, initial, samples, solver)| {
-        (name, prepared(budget, initial, samples, solver))
+    .map(|(name, dim, budget, initial, samples, solver)| {
+        (name, prepared(dim, budget, initial, samples, solver))
     });
     for (name, json) in cases {
         c.bench_function(name, |bch| {

@@ -31,6 +31,17 @@ fn branin(x: &[f64]) -> f64 {
     (b - bb * a * a + c * a - r).powi(2) + s * (1.0 - t) * a.cos() + s
 }
 
+/// Hartman's family `−Σᵢ cᵢ exp(−Σⱼ a_ij (x_j − p_ij)²)` with the standard `c`.
+fn hartman<const D: usize>(a: &[[f64; D]; 4], p: &[[f64; D]; 4], x: &[f64]) -> f64 {
+    const C: [f64; 4] = [1.0, 1.2, 3.0, 3.2];
+    -(0..4)
+        .map(|i| {
+            let e: f64 = (0..D).map(|j| a[i][j] * (x[j] - p[i][j]).powi(2)).sum();
+            C[i] * (-e).exp()
+        })
+        .sum::<f64>()
+}
+
 fn hartman3(x: &[f64]) -> f64 {
     const A: [[f64; 3]; 4] = [
         [3.0, 10.0, 30.0],
@@ -44,13 +55,7 @@ fn hartman3(x: &[f64]) -> f64 {
         [0.1091, 0.8732, 0.5547],
         [0.0381, 0.5743, 0.8828],
     ];
-    const C: [f64; 4] = [1.0, 1.2, 3.0, 3.2];
-    -(0..4)
-        .map(|i| {
-            let e: f64 = (0..3).map(|j| A[i][j] * (x[j] - P[i][j]).powi(2)).sum();
-            C[i] * (-e).exp()
-        })
-        .sum::<f64>()
+    hartman(&A, &P, x)
 }
 
 fn one_d(x: &[f64]) -> f64 {
@@ -126,13 +131,7 @@ fn hartman6(x: &[f64]) -> f64 {
         [0.2348, 0.1451, 0.3522, 0.2883, 0.3047, 0.6650],
         [0.4047, 0.8828, 0.8732, 0.5743, 0.1091, 0.0381],
     ];
-    const C: [f64; 4] = [1.0, 1.2, 3.0, 3.2];
-    -(0..4)
-        .map(|i| {
-            let e: f64 = (0..6).map(|j| A[i][j] * (x[j] - P[i][j]).powi(2)).sum();
-            C[i] * (-e).exp()
-        })
-        .sum::<f64>()
+    hartman(&A, &P, x)
 }
 
 fn problems() -> Vec<Problem> {
