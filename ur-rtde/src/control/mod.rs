@@ -2,32 +2,24 @@
 //! `servo_j`/`speed_j`/`stop_j`/`stop_script` through input registers 24..47, with the
 //! controller's RTDE watchdog stopping the robot if the PC stops sending.
 
+mod readiness;
 pub mod script;
+
+pub use readiness::{preflight, robot_mode_name, safety_mode_name, NotReady, StopCause};
 
 use std::io::Write;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use crate::client::{ClientConfig, RobotState, RtdeClient, State};
+use crate::client::{ClientConfig, RobotState, RtdeClient, State, RECEIVER_OUTPUTS};
 use crate::error::{Error, Result};
-use crate::kinematics::{JointLimits, Joints};
+use crate::kinematics::{Feasibility, JointLimits, Joints, TargetMonitor};
 use crate::protocol::{InputRecipe, Value};
 use script::*;
 
-/// Output fields the control client streams.
-pub const CONTROL_OUTPUTS: &[&str] = &[
-    "timestamp",
-    "actual_q",
-    "actual_qd",
-    "target_q",
-    "actual_TCP_pose",
-    "robot_mode",
-    "safety_mode",
-    "runtime_state",
-    "safety_status_bits",
-    "output_int_register_24",
-    "output_int_register_25",
-];
+/// Output fields the control client streams beyond [`RECEIVER_OUTPUTS`] (every
+/// [`RobotState`] field): the program's status and acknowledged sequence number.
+pub const CONTROL_REGISTER_OUTPUTS: &[&str] = &["output_int_register_24", "output_int_register_25"];
 
 /// Input fields the control client writes (registers 24..33).
 pub const CONTROL_INPUTS: &[&str] = &[
@@ -58,6 +50,9 @@ pub struct ControlConfig {
     pub client: ClientConfig,
     /// Limits targets are checked against before sending.
     pub limits: JointLimits,
+    /// The dashboard port (29999 on a robot) to ask `is in remote control` before the upload;
+    /// `None` skips that question (robot_mode and safety_mode are always checked).
+    pub dashboard_port: Option<u16>,
 }
 
 impl Default for ControlConfig {
@@ -69,6 +64,7 @@ impl Default for ControlConfig {
             startup_timeout: Duration::from_secs(5),
             client: ClientConfig::default(),
             limits: JointLimits::ur5e(),
+            dashboard_port: None,
         }
     }
 }
@@ -149,19 +145,26 @@ pub struct ControlStats {
 /// ```
 /// # #[cfg(feature = "sim")] {
 /// use ur_rtde::control::{ControlConfig, RobotControl, ServoParams};
+/// use ur_rtde::kinematics::ViolationKind;
 /// use ur_rtde::sim::{SimConfig, Simulator};
 /// let sim = Simulator::start(SimConfig { lockstep: true, ..SimConfig::ephemeral() })?;
 /// let cfg = ControlConfig { script_port: sim.script_addr().port(), ..ControlConfig::default() };
 /// let mut robot = RobotControl::connect("127.0.0.1", sim.rtde_addr().port(), cfg)?;
-/// let mut q = robot.last_state().and_then(|s| s.actual_q).expect("in the recipe");
-/// let target0 = q[0] + 0.1;
-/// let mut reached = q;
-/// for _ in 0..100 {
-///     q[0] += 0.001;
+/// let q0 = robot.last_state().and_then(|s| s.actual_q).expect("in the recipe");
+/// let target0 = q0[0] + 0.1;
+/// let (mut q, mut reached) = (q0, q0);
+/// // 0.1 rad in 0.2 s, starting and ending at rest (a jump would be refused: see `servo_j`).
+/// for k in 1..=100 {
+///     q[0] = q0[0] + 0.05 * (1.0 - (std::f64::consts::PI * k as f64 / 100.0).cos());
 ///     reached = robot.step_servo_j(&q, &ServoParams::default())?.actual_q.expect("in the recipe");
 /// }
 /// assert!((reached[0] - target0).abs() < 1e-6);
 /// assert!(robot.servo_j(&[f64::NAN; 6], &ServoParams::default()).is_err());
+/// // 0.1 rad in one cycle from rest: refused before sending, the violation says why.
+/// q[0] += 0.1;
+/// let v = robot.check_servo_j(&q, &ServoParams::default())?.violation().expect("too fast");
+/// assert_eq!((v.kind, v.joint), (ViolationKind::Velocity, 0));
+/// assert!(matches!(robot.servo_j(&q, &ServoParams::default()), Err(ur_rtde::Error::Infeasible(_))));
 /// assert_eq!(robot.stats().missed_cycles, 0);
 /// robot.stop_script()?;
 /// # }
@@ -176,6 +179,10 @@ pub struct RobotControl {
     stats: ControlStats,
     last_timestamp: Option<f64>,
     last: Option<RobotState>,
+    /// The stream of servo targets sent since the last other command.
+    servo: Option<TargetMonitor>,
+    /// The exit command was sent (by `stop_script`); otherwise drop sends it.
+    exited: bool,
 }
 
 impl RobotControl {
@@ -184,7 +191,12 @@ impl RobotControl {
     pub fn connect(host: &str, rtde_port: u16, config: ControlConfig) -> Result<RobotControl> {
         in_range("watchdog_hz", config.watchdog_hz, 0.1, 500.0)?;
         let mut client = RtdeClient::connect(host, rtde_port, config.client)?;
-        client.setup_outputs(CONTROL_OUTPUTS, 500.0)?;
+        let outputs: Vec<&str> = RECEIVER_OUTPUTS
+            .iter()
+            .chain(CONTROL_REGISTER_OUTPUTS)
+            .copied()
+            .collect();
+        client.setup_outputs(&outputs, 500.0)?;
         let inputs = client.setup_inputs(CONTROL_INPUTS)?;
         client.start()?;
         let mut rc = RobotControl {
@@ -195,9 +207,20 @@ impl RobotControl {
             stats: ControlStats::default(),
             last_timestamp: None,
             last: None,
+            servo: None,
+            exited: false,
         };
         // The first state arrives on `start`; after it, one state per command.
         rc.raw_state()?;
+        // Never upload to a controller that would refuse the program: say what to do instead.
+        let remote = match config.dashboard_port {
+            Some(port) => Some(
+                crate::dashboard::DashboardClient::connect(host, port, config.client.timeout)?
+                    .is_in_remote_control()?,
+            ),
+            None => None,
+        };
+        preflight(&rc.last.unwrap_or_default(), remote).map_err(Error::NotReady)?;
         upload(
             host,
             config.script_port,
@@ -213,6 +236,9 @@ impl RobotControl {
             if runtime_state == crate::sim_consts::PLAYING && s.i32("output_int_register_24")? == 1
             {
                 break;
+            }
+            if let Err(e) = preflight(&s.robot_state(), None) {
+                return Err(Error::NotReady(e));
             }
             if Instant::now() >= deadline {
                 return Err(Error::ProgramNotRunning {
@@ -242,16 +268,16 @@ impl RobotControl {
         Ok(s)
     }
 
-    /// The next state. An error if the program has stopped (watchdog, dashboard `stop`,
-    /// protective stop).
+    /// The next state. [`Error::Stopped`] with the cause (protective stop, power off, pause,
+    /// watchdog or stop) if the program has stopped.
     pub fn state(&mut self) -> Result<RobotState> {
         let s = self.raw_state()?;
         let rs = s.robot_state();
         let runtime_state = rs.runtime_state.unwrap_or(0);
         if runtime_state != crate::sim_consts::PLAYING || s.i32("output_int_register_24")? != 1 {
-            return Err(Error::ProgramNotRunning {
+            return Err(Error::Stopped {
+                cause: StopCause::of(&rs),
                 runtime_state,
-                reason: "the control program stopped (watchdog, dashboard stop or exit)".into(),
             });
         }
         Ok(rs)
@@ -273,6 +299,9 @@ impl RobotControl {
     }
 
     fn send_command(&mut self, cmd: i32, q: Joints, a: f64, p: &ServoParams) -> Result<()> {
+        if cmd != CMD_SERVOJ {
+            self.servo = None;
+        }
         self.seq = self.seq.wrapping_add(1);
         let mut v = Vec::with_capacity(12);
         v.push(Value::Int32(cmd));
@@ -285,12 +314,44 @@ impl RobotControl {
         Ok(())
     }
 
+    /// The check [`servo_j`](Self::servo_j) applies to `q`, without sending: its position, and
+    /// the speed and acceleration it implies over `params.time_s` after the last servo target;
+    /// the first target after another command is checked from the last state's `actual_q` and
+    /// `actual_qd` ([`TargetMonitor::following`]).
+    pub fn check_servo_j(&self, q: &Joints, params: &ServoParams) -> Result<Feasibility> {
+        params.validate()?;
+        self.servo_monitor().check(q, params.time_s)
+    }
+
+    fn servo_monitor(&self) -> TargetMonitor {
+        match &self.servo {
+            Some(m) => m.clone(),
+            None => {
+                let s = self.last.unwrap_or_default();
+                match s.actual_q {
+                    Some(q) => {
+                        TargetMonitor::following(self.limits, q, s.actual_qd.unwrap_or([0.0; 6]))
+                    }
+                    None => TargetMonitor::new(self.limits),
+                }
+            }
+        }
+    }
+
     /// Streams one `servoj` target (call at the control rate). Rejects non-finite targets,
-    /// targets outside the joint limits and bad parameters before anything is sent.
+    /// bad parameters and targets beyond the joint position, speed or acceleration limits
+    /// ([`check_servo_j`](Self::check_servo_j); [`Error::Infeasible`] with the violation)
+    /// before anything is sent.
     pub fn servo_j(&mut self, q: &Joints, params: &ServoParams) -> Result<()> {
         self.limits.check_position("servo_j target", q)?;
         params.validate()?;
-        self.send_command(CMD_SERVOJ, *q, 0.0, params)
+        let mut monitor = self.servo_monitor();
+        if let Feasibility::Infeasible(v) = monitor.push(q, params.time_s)? {
+            return Err(Error::Infeasible(v));
+        }
+        self.send_command(CMD_SERVOJ, *q, 0.0, params)?;
+        self.servo = Some(monitor);
+        Ok(())
     }
 
     /// `servo_j` then the next state: one lockstep cycle.
@@ -317,8 +378,11 @@ impl RobotControl {
         self.send_command(CMD_IDLE, [0.0; 6], 0.0, &ServoParams::default())
     }
 
-    /// Leaves the control program (the robot stops) and waits until it has.
+    /// Leaves the control program (the robot stops) and waits until it has. Dropping a
+    /// `RobotControl` without it sends the exit command too (without waiting), so a run ends
+    /// with the program's exit rather than a watchdog stop.
     pub fn stop_script(&mut self) -> Result<()> {
+        self.exited = true;
         self.send_command(CMD_EXIT, [0.0; 6], 0.0, &ServoParams::default())?;
         for _ in 0..1000 {
             let s = self.raw_state()?;
@@ -337,6 +401,18 @@ impl RobotControl {
 
     fn idle_exit(&mut self) -> Result<()> {
         self.send_command(CMD_EXIT, [0.0; 6], 0.0, &ServoParams::default())
+    }
+}
+
+impl Drop for RobotControl {
+    fn drop(&mut self) {
+        let running = self
+            .last
+            .and_then(|s| s.runtime_state)
+            .is_some_and(|r| r == crate::sim_consts::PLAYING);
+        if !self.exited && running {
+            let _ = self.send_command(CMD_EXIT, [0.0; 6], 0.0, &ServoParams::default());
+        }
     }
 }
 

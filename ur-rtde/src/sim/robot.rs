@@ -5,9 +5,17 @@ use std::collections::HashMap;
 
 use crate::control::script as ours;
 use crate::kinematics::{
-    fk, fk_frames, ik_nearest, pose_to_vector, vector_to_pose, JointLimits, Joints,
+    fk, fk_frames, ik_nearest, pose_to_vector, vector_to_pose, Feasibility, JointLimits, Joints,
+    TargetMonitor, Violation, ViolationKind,
 };
 use crate::protocol::{FieldType, Register, Value};
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use super::modes::{joint, safety, ModeConfig, Modes};
+
+/// Controller log lines the simulator keeps ([`super::SimHandle::log`]; a ring).
+pub const MAX_LOG_LINES: usize = 1024;
 
 /// One controller cycle (500 Hz).
 pub const DT_S: f64 = 0.002;
@@ -26,6 +34,8 @@ pub mod runtime {
 pub mod mode {
     /// POWER_OFF.
     pub const POWER_OFF: i32 = 3;
+    /// POWER_ON (powering on).
+    pub const POWER_ON: i32 = 4;
     /// IDLE (powered, brakes on).
     pub const IDLE: i32 = 5;
     /// RUNNING.
@@ -114,6 +124,8 @@ pub struct Snapshot {
     pub robot_mode: i32,
     /// safety_mode.
     pub safety_mode: i32,
+    /// joint_mode (the same for every joint).
+    pub joint_mode: i32,
     /// runtime_state.
     pub runtime_state: u32,
     /// Input int registers.
@@ -161,6 +173,7 @@ pub(crate) enum Source {
     Elbow,
     RobotMode,
     SafetyMode,
+    JointMode,
     RuntimeState,
     RobotStatusBits,
     SafetyStatusBits,
@@ -220,7 +233,7 @@ impl Source {
             "output_bit_registers0_to_31" => OutBits(0),
             "output_bit_registers32_to_63" => OutBits(32),
             "tool_mode" => ToolOut,
-            "joint_mode" => Const(Value::Vector6Int32([253; 6])),
+            "joint_mode" => JointMode,
             "joint_temperatures" => Const(Value::Vector6d([32.5; 6])),
             "actual_joint_voltage" => Const(Value::Vector6d([47.8; 6])),
             "actual_main_voltage" => Const(Value::Double(48.1)),
@@ -250,13 +263,14 @@ impl Source {
             Elbow => Value::Vector3d(s.elbow),
             RobotMode => Value::Int32(s.robot_mode),
             SafetyMode => Value::Int32(s.safety_mode),
+            JointMode => Value::Vector6Int32([s.joint_mode; 6]),
             RuntimeState => Value::Uint32(s.runtime_state),
             RobotStatusBits => {
-                let power = u32::from(s.robot_mode >= mode::IDLE);
+                let power = u32::from(s.robot_mode >= mode::POWER_ON);
                 let running = u32::from(s.runtime_state == runtime::PLAYING);
                 Value::Uint32(power | (running << 1))
             }
-            SafetyStatusBits => Value::Uint32(u32::from(s.safety_mode == 1)),
+            SafetyStatusBits => Value::Uint32(Robot::safety_status_bits(s.safety_mode)),
             ControlStep => Value::Uint64(s.tick),
             SpeedFraction => Value::Double(s.speed_fraction),
             DigitalOut => Value::Uint64(u64::from(s.digital_out) | (u64::from(s.config_out) << 8)),
@@ -276,6 +290,138 @@ impl Source {
     }
 }
 
+/// A motion command as the simulated controller's program received it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TargetCommand {
+    /// `servoj(q, t = time_s)`.
+    ServoJ {
+        /// Target joints (rad).
+        q: Joints,
+        /// Time to reach it (s).
+        time_s: f64,
+    },
+    /// `speedj(qd, a)`.
+    SpeedJ {
+        /// Joint speeds (rad/s).
+        qd: Joints,
+        /// Acceleration (rad/s²).
+        a: f64,
+    },
+    /// `movej(q, a, v)`.
+    MoveJ {
+        /// Goal joints (rad).
+        q: Joints,
+        /// Joint speed (rad/s).
+        v: f64,
+        /// Joint acceleration (rad/s²).
+        a: f64,
+    },
+    /// `movel(pose, a, v)` (or ur_rtde's moveJ_IK: a pose reached in joint space).
+    MoveL {
+        /// Goal flange pose (x, y, z m; rotation vector rad).
+        pose: [f64; 6],
+        /// Tool speed (m/s).
+        v: f64,
+        /// Tool acceleration (m/s²).
+        a: f64,
+    },
+    /// `stopj(a)` / `stopl(a)`.
+    StopJ {
+        /// Deceleration.
+        a: f64,
+    },
+}
+
+/// One command the simulated controller received, when, and where the arm was then.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReceivedTarget {
+    /// Controller cycle it was read in (its `timestamp` is `tick · 0.002 s`).
+    pub tick: u64,
+    /// The command.
+    pub command: TargetCommand,
+    /// `actual_q` when it was read.
+    pub actual_q: Joints,
+    /// `actual_qd` when it was read.
+    pub actual_qd: Joints,
+}
+
+impl ReceivedTarget {
+    /// Controller time (s) it was read at.
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * DT_S
+    }
+}
+
+/// Checks a log of received commands against `limits`: servo targets for their position and
+/// the speed and acceleration they imply (a servo stream continues from the previous servo
+/// target; its first target starts from the arm's state, as in
+/// [`TargetMonitor::following`]), `speedj` speeds, `movej` goals and
+/// every speed/acceleration parameter. The first violation's `index` is its index in `log`.
+pub fn check_received(log: &[ReceivedTarget], limits: &JointLimits) -> Feasibility {
+    let mut servo: Option<TargetMonitor> = None;
+    for (i, r) in log.iter().enumerate() {
+        let fail = |joint: usize, kind, value: f64, limit: f64| {
+            Feasibility::Infeasible(Violation {
+                time_s: r.time_s(),
+                index: i,
+                joint,
+                kind,
+                value,
+                limit,
+            })
+        };
+        let scalar = |value: f64, limit: f64, kind| {
+            (!(value.is_finite() && value.abs() <= limit)).then(|| fail(0, kind, value, limit))
+        };
+        let bad = match r.command {
+            TargetCommand::ServoJ { q, time_s } => {
+                let mut m = servo
+                    .take()
+                    .unwrap_or_else(|| TargetMonitor::following(*limits, r.actual_q, r.actual_qd));
+                let dt = if time_s.is_finite() && time_s > 0.0 {
+                    time_s
+                } else {
+                    DT_S
+                };
+                let status = match m.push(&q, dt) {
+                    Ok(s) => s,
+                    Err(_) => fail(0, ViolationKind::Position, f64::NAN, f64::NAN),
+                };
+                servo = Some(m);
+                match status {
+                    Feasibility::Feasible => None,
+                    Feasibility::Infeasible(v) => Some(fail(v.joint, v.kind, v.value, v.limit)),
+                }
+            }
+            TargetCommand::SpeedJ { qd, a } => (0..6)
+                .find_map(|j| scalar(qd[j], limits.vel_max[j], ViolationKind::Velocity).map(|_| j))
+                .map(|j| fail(j, ViolationKind::Velocity, qd[j], limits.vel_max[j]))
+                .or_else(|| scalar(a, limits.acc_max[0], ViolationKind::Acceleration)),
+            TargetCommand::MoveJ { q, v, a } => (0..6)
+                .find(|&j| !(q[j] >= limits.pos_min[j] && q[j] <= limits.pos_max[j]))
+                .map(|j| {
+                    let lim = if q[j] < limits.pos_min[j] {
+                        limits.pos_min[j]
+                    } else {
+                        limits.pos_max[j]
+                    };
+                    fail(j, ViolationKind::Position, q[j], lim)
+                })
+                .or_else(|| scalar(v, limits.vel_max[0], ViolationKind::Velocity))
+                .or_else(|| scalar(a, limits.acc_max[0], ViolationKind::Acceleration)),
+            TargetCommand::MoveL { .. } => None,
+            TargetCommand::StopJ { a } => scalar(a, limits.acc_max[0], ViolationKind::Acceleration),
+        };
+        if !matches!(r.command, TargetCommand::ServoJ { .. }) {
+            servo = None;
+        }
+        if let Some(f) = bad {
+            return f;
+        }
+    }
+    Feasibility::Feasible
+}
+
 /// Counters the simulator reports.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SimCounters {
@@ -289,6 +435,14 @@ pub struct SimCounters {
     pub protocol_errors: u64,
     /// Cycles the real-time clock fell behind and skipped.
     pub skipped_cycles: u64,
+    /// Received commands dropped from the front of the full target log.
+    pub targets_dropped: u64,
+    /// Protective stops.
+    pub protective_stops: u64,
+    /// Controller log lines dropped from the front of the full log.
+    pub log_dropped: u64,
+    /// Programs refused (robot not RUNNING, safety not NORMAL, local control).
+    pub programs_refused: u64,
 }
 
 pub(crate) struct Robot {
@@ -300,7 +454,24 @@ pub(crate) struct Robot {
     pub owners: HashMap<String, u64>,
     pub counters: SimCounters,
     pub loaded: Option<String>,
-    pub messages: Vec<String>,
+    pub messages: VecDeque<String>,
+    /// Every motion command the program read (bounded; oldest dropped).
+    pub targets: VecDeque<ReceivedTarget>,
+    pub target_log_capacity: usize,
+    /// An input package arrived since the last cycle.
+    pub fresh_input: bool,
+    /// Input packages since the last cycle (several when a real-time client's packages
+    /// bunch up between two cycles).
+    pub inputs_since_tick: u32,
+    /// The clock advances one cycle per input (lockstep): delivery is exact, so the
+    /// controller's servo check includes the acceleration; in real time it checks position
+    /// and speed only, since delivery jitter would fake accelerations a controller smooths.
+    pub exact_delivery: bool,
+    /// Power, brakes, remote control, safety.
+    pub modes: Modes,
+    /// The servo stream the controller checks (position, speed, acceleration), and the cycle
+    /// of its last target.
+    pub servo_check: Option<(TargetMonitor, u64)>,
 }
 
 fn sign(x: f64) -> f64 {
@@ -323,7 +494,17 @@ fn approach_speed(e: f64, a: f64, vcap: f64, t_s: f64) -> f64 {
 }
 
 impl Robot {
-    pub fn new(q: Joints, limits: JointLimits) -> Robot {
+    pub fn new(
+        q: Joints,
+        limits: JointLimits,
+        target_log_capacity: usize,
+        modes: ModeConfig,
+    ) -> Robot {
+        let (robot_mode, joint_mode) = if modes.ready {
+            (mode::RUNNING, joint::RUNNING)
+        } else {
+            (mode::POWER_OFF, joint::POWER_OFF)
+        };
         let mut r = Robot {
             s: Snapshot {
                 tick: 0,
@@ -334,8 +515,9 @@ impl Robot {
                 tcp_pose: [0.0; 6],
                 tcp_speed: [0.0; 6],
                 elbow: [0.0; 3],
-                robot_mode: mode::RUNNING,
-                safety_mode: 1,
+                robot_mode,
+                safety_mode: safety::NORMAL,
+                joint_mode,
                 runtime_state: runtime::STOPPED,
                 in_int: [0; 48],
                 in_double: [0.0; 48],
@@ -356,7 +538,14 @@ impl Robot {
             owners: HashMap::new(),
             counters: SimCounters::default(),
             loaded: None,
-            messages: Vec::new(),
+            messages: VecDeque::new(),
+            targets: VecDeque::new(),
+            target_log_capacity,
+            fresh_input: false,
+            inputs_since_tick: 0,
+            exact_delivery: false,
+            modes: Modes::new(modes),
+            servo_check: None,
         };
         r.update_cartesian(0.0);
         r
@@ -379,9 +568,90 @@ impl Robot {
         self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
     }
 
+    /// Adds a line to the controller log.
+    /// The newest [`MAX_LOG_LINES`] are kept; older ones are counted in
+    /// [`SimCounters::log_dropped`].
+    pub fn log(&mut self, line: String) {
+        if self.messages.len() >= MAX_LOG_LINES {
+            self.messages.pop_front();
+            self.counters.log_dropped += 1;
+        }
+        self.messages.push_back(line);
+    }
+
+    /// The controller's own check of a servo target: position, and the speed and acceleration
+    /// it implies after the previous one (over the longer of its `t` and the cycles since);
+    /// a violation is a protective stop. `true` when the target may be executed.
+    fn servo_allowed(&mut self, q: &Joints, t_s: f64, now: Instant) -> bool {
+        let tick = self.s.tick;
+        let t_s = finite_or(t_s, DT_S);
+        // The time the target's motion is spread over: its own t for each package read, or
+        // the cycles since the last target, whichever is longer.
+        let packages = f64::from(self.inputs_since_tick.max(1));
+        let (mut monitor, dt) = match self.servo_check.take() {
+            Some((m, last)) => {
+                let elapsed = tick.saturating_sub(last).max(1) as f64 * DT_S;
+                (m, elapsed.max(packages * t_s))
+            }
+            None => (
+                TargetMonitor::following(self.limits, self.s.q, self.s.qd),
+                packages * t_s,
+            ),
+        };
+        if !self.exact_delivery {
+            let mut speed_only = self.limits;
+            speed_only.acc_max = [f64::INFINITY; 6];
+            monitor = monitor.with_limits(speed_only);
+        }
+        match monitor.push(q, dt) {
+            Ok(Feasibility::Feasible) => {
+                self.servo_check = Some((monitor, tick));
+                true
+            }
+            Ok(Feasibility::Infeasible(v)) => {
+                self.protective_stop(now, format!("servoj target: {v}"));
+                false
+            }
+            Err(e) => {
+                self.protective_stop(now, format!("servoj target: {e}"));
+                false
+            }
+        }
+    }
+
+    /// The controller's check of a speedj command: joint speeds within the limits.
+    fn speed_allowed(&mut self, qd: &Joints, now: Instant) -> bool {
+        self.servo_check = None;
+        match self.limits.check_velocity("speedj", qd) {
+            Ok(()) => true,
+            Err(e) => {
+                self.protective_stop(now, e.to_string());
+                false
+            }
+        }
+    }
+
+    /// Logs a command the program read.
+    fn log_target(&mut self, command: TargetCommand) {
+        if self.target_log_capacity == 0 {
+            return;
+        }
+        if self.targets.len() >= self.target_log_capacity {
+            self.targets.pop_front();
+            self.counters.targets_dropped += 1;
+        }
+        self.targets.push_back(ReceivedTarget {
+            tick: self.s.tick,
+            command,
+            actual_q: self.s.q,
+            actual_qd: self.s.qd,
+        });
+    }
+
     /// Writes an input field; `true` if the field is one this simulator stores.
     pub fn write_input(&mut self, name: &str, v: Value) {
         let tick = self.s.tick;
+        self.fresh_input = true;
         if let Some(r) = Register::parse(name) {
             match (r, v) {
                 (Register::InputInt(i), Value::Int32(x)) => self.s.in_int[i] = x,
@@ -421,6 +691,7 @@ impl Robot {
     pub fn start_program(&mut self, program: Program) {
         self.stop_motion(self.limits.acc_max[0]);
         self.watchdog = None;
+        self.servo_check = None;
         self.counters.programs_started += 1;
         match &program {
             Program::UrRtde { offset, .. } => self.s.out_int[*offset] = 1,
@@ -496,10 +767,21 @@ impl Robot {
     }
 
     /// One cycle: program step, watchdog, motion, bookkeeping.
-    pub fn tick(&mut self) {
-        self.program_step();
+    pub fn tick(&mut self, now: Instant) {
+        self.advance_modes(now);
+        self.program_step(now);
+        self.fresh_input = false;
+        self.inputs_since_tick = 0;
         self.watchdog_step();
-        self.integrate();
+        if self.brakes_engaged() {
+            self.motion = Motion::Idle;
+            self.s.qd = [0.0; 6];
+            self.s.qdd = [0.0; 6];
+            self.s.target_q = self.s.q;
+            self.update_cartesian(DT_S);
+        } else {
+            self.integrate(now);
+        }
         self.program_done_step();
         self.s.tick += 1;
     }
@@ -512,7 +794,7 @@ impl Robot {
         let period_ticks = (1.0 / (w.min_hz * DT_S)).ceil() as u64;
         if self.s.tick.saturating_sub(w.armed_tick) > period_ticks {
             self.counters.watchdog_trips += 1;
-            self.messages.push(format!(
+            self.log(format!(
                 "RTDE input watchdog: {:?} not updated at {} Hz",
                 w.register, w.min_hz
             ));
@@ -526,31 +808,52 @@ impl Robot {
         }
     }
 
-    fn program_step(&mut self) {
+    fn program_step(&mut self, now: Instant) {
         match self.program.clone() {
             Program::UrRtde {
                 offset,
                 executing,
                 waiting_done,
-            } => self.ur_rtde_step(offset, executing, waiting_done),
-            Program::Copaint => self.copaint_step(),
+            } => self.ur_rtde_step(offset, executing, waiting_done, now),
+            Program::Copaint => self.copaint_step(now),
             Program::None | Program::Loaded => {}
         }
     }
 
-    fn copaint_step(&mut self) {
+    fn copaint_step(&mut self, now: Instant) {
         use ours::*;
         let cmd = self.s.in_int[REG_CMD];
         let a = self.s.in_double[REG_ACC];
+        if self.fresh_input {
+            let q = self.q_regs(REG_Q);
+            match cmd {
+                CMD_SERVOJ => self.log_target(TargetCommand::ServoJ {
+                    q,
+                    time_s: self.s.in_double[REG_TIME],
+                }),
+                CMD_SPEEDJ => self.log_target(TargetCommand::SpeedJ { qd: q, a }),
+                CMD_STOPJ => self.log_target(TargetCommand::StopJ { a }),
+                _ => {}
+            }
+        }
+        if self.fresh_input && cmd != CMD_SERVOJ {
+            self.servo_check = None;
+        }
         match cmd {
             CMD_SERVOJ => {
-                if let Some(target) = self.safe_target(self.q_regs(REG_Q)) {
-                    let t_s = self.s.in_double[REG_TIME];
+                let (target, t_s) = (self.q_regs(REG_Q), self.s.in_double[REG_TIME]);
+                if self.fresh_input && !self.servo_allowed(&target, t_s, now) {
+                    return;
+                }
+                if let Some(target) = self.safe_target(target) {
                     self.servo_to(target, t_s);
                 }
             }
             CMD_SPEEDJ => {
                 let qd = self.q_regs(REG_Q);
+                if self.fresh_input && !self.speed_allowed(&qd, now) {
+                    return;
+                }
                 if qd.iter().all(|x| x.is_finite()) {
                     self.motion = Motion::Speed {
                         qd,
@@ -572,7 +875,7 @@ impl Robot {
         self.s.out_int[REG_STATUS] = 1;
     }
 
-    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool) {
+    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool, now: Instant) {
         const RT: [i32; 16] = [24, 11, 9, 10, 6, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71];
         let cmd = self.s.in_int[off];
         let d = |r: &Robot, i: usize| r.s.in_double[off + i];
@@ -580,6 +883,32 @@ impl Robot {
         let mut executing = executing;
         let mut waiting = waiting;
         if RT.contains(&cmd) {
+            if self.fresh_input {
+                match cmd {
+                    11 => self.log_target(TargetCommand::ServoJ {
+                        q: q6(self),
+                        time_s: d(self, 8),
+                    }),
+                    9 => self.log_target(TargetCommand::SpeedJ {
+                        qd: q6(self),
+                        a: d(self, 6),
+                    }),
+                    _ => {}
+                }
+            }
+            if self.fresh_input && cmd != 11 {
+                self.servo_check = None;
+            }
+            if self.fresh_input {
+                let allowed = match cmd {
+                    11 => self.servo_allowed(&q6(self), d(self, 8), now),
+                    9 => self.speed_allowed(&q6(self), now),
+                    _ => true,
+                };
+                if !allowed {
+                    return;
+                }
+            }
             match cmd {
                 11 => {
                     if let Some(target) = self.safe_target(q6(self)) {
@@ -610,6 +939,20 @@ impl Robot {
             executing = true;
             let asynchronous = self.s.in_int[off + 1] != 0;
             let mut blocking = false;
+            match cmd {
+                1 | 4 => self.log_target(TargetCommand::MoveJ {
+                    q: q6(self),
+                    v: d(self, 6),
+                    a: d(self, 7),
+                }),
+                2 | 3 => self.log_target(TargetCommand::MoveL {
+                    pose: q6(self),
+                    v: d(self, 6),
+                    a: d(self, 7),
+                }),
+                15 | 16 | 33 | 34 => self.log_target(TargetCommand::StopJ { a: d(self, 0) }),
+                _ => {}
+            }
             match cmd {
                 1 | 4 => {
                     if let Some(goal) = self.safe_target(q6(self)) {
@@ -652,6 +995,11 @@ impl Robot {
                         });
                     }
                 }
+                31 => {
+                    // triggerProtectiveStop: the script's protective_stop().
+                    self.protective_stop(now, "protective_stop() called by the program".into());
+                    return;
+                }
                 255 => {
                     self.stop_program();
                     return;
@@ -690,7 +1038,7 @@ impl Robot {
         }
     }
 
-    fn integrate(&mut self) {
+    fn integrate(&mut self, now: Instant) {
         let vmax = self.limits.vel_max;
         let amax = self.limits.acc_max;
         let old_qd = self.s.qd;
@@ -752,6 +1100,10 @@ impl Robot {
             if q < self.limits.pos_min[j] || q > self.limits.pos_max[j] {
                 q = q.clamp(self.limits.pos_min[j], self.limits.pos_max[j]);
                 v = 0.0;
+                self.protective_stop(
+                    now,
+                    format!("joint {j} reached its position limit {q:.4} rad"),
+                );
             }
             self.s.qdd[j] = (v - old_qd[j]) / DT_S;
             self.s.qd[j] = v;
