@@ -64,6 +64,95 @@ impl Default for CellConfig {
     }
 }
 
+/// Which robot.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RobotTarget {
+    /// An in-process simulator (`lockstep`: faster than real time).
+    Sim {
+        /// One 2 ms cycle per command.
+        lockstep: bool,
+    },
+    /// A controller.
+    Host {
+        /// Its address.
+        host: String,
+        /// RTDE port (30004).
+        rtde_port: u16,
+        /// Script port (30003).
+        script_port: u16,
+    },
+}
+
+/// What `robot run` was asked: one run of a model with θ and a hand.
+#[derive(Debug, Clone)]
+pub struct OneRun {
+    /// The robot.
+    pub robot: RobotTarget,
+    /// The model file.
+    pub model: std::path::PathBuf,
+    /// θ as `TAU,KS,KM`.
+    pub theta: String,
+    /// The hand.
+    pub hand: crate::hand::HandSpec,
+    /// When UDP data is stale (s).
+    pub hand_timeout_s: f64,
+    /// Where to write the robot's trajectory.
+    pub out: Option<std::path::PathBuf>,
+    /// Where to write the hand readings.
+    pub hand_out: Option<std::path::PathBuf>,
+}
+
+/// `robot run`: checks every input and output before anything moves, connects, checks θ
+/// (not executed when infeasible: `Ok(Err(violation))`), opens the hand just before the
+/// run, runs, and writes the outputs. `tell` hears what the operator should know.
+pub fn run_one(
+    run: &OneRun,
+    tell: &mut dyn FnMut(&str),
+) -> Result<std::result::Result<RunRecord, Violation>> {
+    use crate::hand::HandSpec;
+    if run.hand_out.is_some() && matches!(run.hand, HandSpec::Virtual) {
+        return Err(Error::invalid(
+            "--hand-out",
+            "virtual",
+            "records a csv or udp hand, not the virtual operator",
+        ));
+    }
+    let theta = crate::theta::parse(&run.theta)?;
+    crate::session::check_range("--hand-timeout", run.hand_timeout_s, 0.001, 60.0, " s")?;
+    let mut inputs = vec![run.model.as_path()];
+    if let HandSpec::Csv(p) = &run.hand {
+        inputs.push(p);
+    }
+    for out in run.out.iter().chain(&run.hand_out) {
+        crate::files::check_output(out, &inputs)?;
+        crate::files::check_target(out)?;
+    }
+    let mut model = crate::model::load_model(&run.model)?;
+    model
+        .set_theta(theta)
+        .map_err(|e| Error::dmp("--theta", e))?;
+    let mut cell = Cell::connect(&run.robot, model, CellConfig::default())?;
+    // The check takes up to ≈ 0.1 s for a long θ: the control program is kept alive meanwhile.
+    if let Feasibility::Infeasible(v) = cell.check(theta)? {
+        return Ok(Err(v));
+    }
+    // The hand is opened once the check has passed, just before the run.
+    let mut hand = crate::hand::open(&run.hand, run.hand_timeout_s)?;
+    tell(if hand.is_live() {
+        "moving to the start pose, then waiting for the hand (align it with the piece)…"
+    } else {
+        "moving to the start pose…"
+    });
+    let record = cell.execute(RunPlan::Dmp(theta), hand.as_mut())?;
+    if let Some(out) = &run.out {
+        crate::trace::write_trajectory(out, &record.robot_trajectory())?;
+    }
+    if let Some(path) = &run.hand_out {
+        crate::trace::write_trajectory(path, &record.hand_trajectory())?;
+    }
+    Ok(Ok(record))
+}
+
 /// A robot (or an in-process simulator) under our control program, with a model.
 pub struct Cell {
     /// The in-process simulator, when there is one (kept alive here: dropping it stops it).
@@ -166,6 +255,18 @@ impl Cell {
             model,
             cfg,
         })
+    }
+
+    /// Connects to `target`.
+    pub fn connect(target: &RobotTarget, model: CartesianDmp, cfg: CellConfig) -> Result<Cell> {
+        match target {
+            RobotTarget::Sim { lockstep } => Cell::simulated(model, *lockstep, cfg),
+            RobotTarget::Host {
+                host,
+                rtde_port,
+                script_port,
+            } => Cell::robot(host, *rtde_port, *script_port, model, cfg),
+        }
     }
 
     /// The cell's settings.
@@ -471,4 +572,83 @@ fn run_loop(
         ));
     }
     Ok(record)
+}
+
+/// `robot status`: the controller's version, modes, program, time, joints and TCP pose
+/// (dashboard and RTDE), as text or (`as_json`) one JSON object.
+pub fn status(
+    host: &str,
+    rtde_port: u16,
+    dashboard_port: u16,
+    timeout: Duration,
+    as_json: bool,
+) -> Result<String> {
+    use ur_rtde::client::{ClientConfig, RtdeClient};
+    let dash = format!("dashboard {host}:{dashboard_port}");
+    let rtde = format!("RTDE {host}:{rtde_port}");
+    let mut d = ctl(
+        &dash,
+        ur_rtde::dashboard::DashboardClient::connect(host, dashboard_port, timeout),
+    )?;
+    let polyscope = ctl(&dash, d.polyscope_version())?.text;
+    let robot_mode = format!("{:?}", ctl(&dash, d.robot_mode())?);
+    let safety = format!("{:?}", ctl(&dash, d.safety_status())?);
+    let program = ctl(&dash, d.program_state())?;
+    let cfg = ClientConfig {
+        connect_timeout: timeout,
+        timeout,
+    };
+    let mut c = ctl(&rtde, RtdeClient::connect(host, rtde_port, cfg))?;
+    let v = c.controller_version();
+    let fields = [
+        "timestamp",
+        "actual_q",
+        "actual_TCP_pose",
+        "robot_mode",
+        "safety_mode",
+        "runtime_state",
+    ];
+    ctl(&rtde, c.setup_outputs(&fields, 10.0))?;
+    ctl(&rtde, c.start())?;
+    let st = ctl(&rtde, c.receive())?;
+    let q = ctl(&rtde, st.vector6("actual_q"))?;
+    let pose = ctl(&rtde, st.vector6("actual_TCP_pose"))?;
+    let time_s = ctl(&rtde, st.f64("timestamp"))?;
+    let runtime_state = ctl(&rtde, st.u32("runtime_state"))?;
+    let protocol = c.version().number();
+    ctl(&rtde, c.disconnect())?;
+    if as_json {
+        return Ok(serde_json::json!({
+            "host": host,
+            "polyscope": polyscope,
+            "controller_version": [v.major, v.minor, v.bugfix, v.build],
+            "protocol_version": protocol,
+            "robot_mode": robot_mode,
+            "safety_status": safety,
+            "program_state": format!("{:?}", program.state),
+            "program": program.program,
+            "timestamp_s": time_s,
+            "runtime_state": runtime_state,
+            "actual_q_rad": q,
+            "actual_tcp_pose": pose,
+        })
+        .to_string());
+    }
+    let fmt6 = |v: &[f64; 6]| {
+        v.iter()
+            .map(|x| format!("{x:+.4}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    Ok(format!(
+        "{host}: {polyscope} (controller {}.{}.{}.{})\n  robot mode {robot_mode}, safety {safety}, program {:?} {}\n  controller time {time_s:.3} s\n  q [rad]   {}\n  TCP pose  {}",
+        v.major,
+        v.minor,
+        v.bugfix,
+        v.build,
+        program.state,
+        program.program,
+        fmt6(&q),
+        fmt6(&pose)
+    ))
 }

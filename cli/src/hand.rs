@@ -220,6 +220,26 @@ pub trait HandSource {
     }
 }
 
+/// Opens the hand source `spec` (`timeout_s`: when UDP data is stale, 0.001–60 s); the
+/// virtual operator is the demo's default participant.
+pub fn open(spec: &HandSpec, timeout_s: f64) -> Result<Box<dyn HandSource>> {
+    crate::session::check_range("--hand-timeout", timeout_s, 0.001, 60.0, " s")?;
+    Ok(match spec {
+        HandSpec::Csv(p) => Box::new(CsvHand::read(p)?),
+        HandSpec::Udp { bind, from } => Box::new(UdpHand::bind(
+            bind,
+            *from,
+            Duration::from_secs_f64(timeout_s),
+            Duration::from_secs(30),
+        )?),
+        HandSpec::Virtual => Box::new(crate::operator::VirtualHand::new(
+            crate::operator::Participant::defaults(1).remove(0),
+            crate::operator::Scene::default(),
+            crate::operator::CostWeights::default(),
+        )),
+    })
+}
+
 /// A hand trace replayed at its time stamps.
 #[derive(Debug, Clone)]
 pub struct CsvHand {

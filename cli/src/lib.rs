@@ -29,6 +29,7 @@
 pub mod cell;
 mod error;
 pub mod feasibility;
+pub mod figures;
 pub mod files;
 pub mod hand;
 pub mod metrics;

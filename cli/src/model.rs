@@ -3,7 +3,9 @@
 //! a session record compares on resume).
 
 use crate::error::{Error, Result};
-use dmps::{CartesianDmp, Demonstration, DmpError};
+use crate::hand::{CsvHand, HandSpec};
+use dmps::{CartesianDmp, Demonstration, DmpError, DmpSettings, Fit, LearnSettings, Theta};
+use nalgebra::UnitQuaternion;
 use std::path::Path;
 
 /// The taught c-shaped demonstration shipped with the CLI (8 s at 500 Hz).
@@ -119,4 +121,159 @@ pub fn model_id(path: &Path) -> Result<String> {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     Ok(format!("model fnv1a:{h:016x}"))
+}
+
+fn csv_hand(hand: Option<&HandSpec>) -> Result<Option<CsvHand>> {
+    match hand {
+        None => Ok(None),
+        Some(HandSpec::Csv(p)) => Ok(Some(CsvHand::read(p)?)),
+        Some(h) => Err(Error::invalid(
+            "--hand",
+            format!("{h:?}"),
+            "an offline rollout replays a recorded hand, csv:FILE",
+        )),
+    }
+}
+
+/// `dmp learn`: learns `demo_path` (translated by `place`, default 0,0,0 and the demo's
+/// placement for the shipped file) into the model file `out`; returns what to print.
+pub fn learn_file(
+    demo_path: &Path,
+    basis: usize,
+    fit: Fit,
+    place: Option<&str>,
+    out: &Path,
+) -> Result<String> {
+    crate::files::check_output(out, &[demo_path])?;
+    let bytes = std::fs::read(demo_path).map_err(|e| Error::io("reading", demo_path, e))?;
+    let shipped = bytes == DEMO_CSV.as_bytes();
+    let place = match place {
+        Some(p) => parse_place(p)?,
+        None if shipped => DEMO_PLACEMENT_M,
+        None => [0.0; 3],
+    };
+    let traj = crate::trace::parse_trajectory(demo_path, bytes.as_slice())?;
+    let demo = demonstration(demo_path, &traj, place)?;
+    let learn = LearnSettings {
+        n_basis: basis,
+        fit,
+        ..LearnSettings::default()
+    };
+    let model = CartesianDmp::learn(&demo, &learn, DmpSettings::default())
+        .map_err(|e| crate::Error::dmp(demo_path.display().to_string(), e))?;
+    let json = serde_json::to_vec_pretty(&model)
+        .map_err(|e| Error::Runtime(format!("serialising the model: {e}")))?;
+    crate::files::write_atomic(out, &json)?;
+    Ok(format!(
+        "learned {basis} kernels ({fit:?}) from {} samples over {} s, placed by {}{} -> {}",
+        demo.len(),
+        demo.duration_s(),
+        crate::theta::format(&place),
+        if shipped {
+            " (the shipped demo's placement in the UR5e's reach)"
+        } else {
+            ""
+        },
+        out.display()
+    ))
+}
+
+/// `dmp rollout`: the model's rollout with θ (default: the demonstration's pace, still
+/// gains) and an optional replayed hand, at `rate` Hz, written to `out`; returns what to print.
+pub fn rollout_file(
+    model_path: &Path,
+    theta: Option<&str>,
+    hand: Option<&HandSpec>,
+    rate: f64,
+    out: &Path,
+) -> Result<String> {
+    crate::session::check_range("--rate", rate, 1.0, 10_000.0, " Hz")?;
+    let mut inputs = vec![model_path];
+    if let Some(HandSpec::Csv(p)) = hand {
+        inputs.push(p);
+    }
+    crate::files::check_output(out, &inputs)?;
+    let mut model = load_model(model_path)?;
+    let theta = match theta {
+        Some(s) => crate::theta::parse(s)?,
+        None => Theta {
+            tau_bar: 1.0 / model.demo_duration_s(),
+            k_s: 0.0,
+            k_m: 1.0,
+        },
+    };
+    model
+        .set_theta(theta)
+        .map_err(|e| crate::Error::dmp("--theta", e))?;
+    let mut hand = csv_hand(hand)?;
+    let q0 = hand
+        .as_ref()
+        .map_or_else(UnitQuaternion::identity, CsvHand::first);
+    let dt = 1.0 / rate;
+    let n = model
+        .steps_to_end(dt)
+        .map_err(|e| crate::Error::dmp("--rate", e))?;
+    let run = model
+        .rollout(&q0, dt, n, |t| hand.as_mut().map_or(q0, |h| h.at(t).quat))
+        .map_err(|e| crate::Error::dmp("the rollout", e))?;
+    let traj = crate::trace::Trajectory {
+        t: (0..=n).map(|k| k as f64 / rate).collect(),
+        pos: Some(run.samples.iter().map(|s| s.position.into()).collect()),
+        quat: Some(
+            run.samples
+                .iter()
+                .map(|s| dmps::quat::to_xyzw(&s.orientation))
+                .collect(),
+        ),
+    };
+    crate::trace::write_trajectory(out, &traj)?;
+    Ok(format!(
+        "rolled out {} rows ({} s at {rate} Hz, θ = {}{}) -> {}",
+        n + 1,
+        n as f64 / rate,
+        crate::theta::format(&crate::theta::to_array(theta)),
+        if run.saturated_steps > 0 {
+            format!(", {} saturated steps", run.saturated_steps)
+        } else {
+            String::new()
+        },
+        out.display()
+    ))
+}
+
+/// `dmp check`: the UR5e feasibility of θ on a model (nominal rollout, or driven by a
+/// replayed hand), from the simulator's home pose; the status and what to print.
+pub fn check_file(
+    model_path: &Path,
+    theta: &str,
+    hand: Option<&HandSpec>,
+) -> Result<(crate::feasibility::Feasibility, String)> {
+    use crate::feasibility::{check_poses, hand_poses, nominal_poses, Feasibility};
+    let mut model = load_model(model_path)?;
+    let theta = crate::theta::parse(theta)?;
+    let limits = ur_rtde::kinematics::JointLimits::ur5e();
+    let home = ur_rtde::sim::SimConfig::default().initial_q;
+    let start_q = crate::cell::start_joints(&model, &home, &limits)?;
+    model
+        .set_theta(theta)
+        .map_err(|e| Error::dmp("--theta", e))?;
+    let dt = 0.002;
+    let poses = match csv_hand(hand)? {
+        None => nominal_poses(&mut model, theta, dt)?,
+        Some(h) => hand_poses(&mut model, theta, dt, h)?,
+    };
+    Ok(match check_poses(&poses, dt, &start_q, &limits)? {
+        Feasibility::Feasible => (
+            Feasibility::Feasible,
+            format!(
+                "feasible: {} samples over {:.1} s",
+                poses.len(),
+                1.0 / theta.tau_bar
+            ),
+        ),
+        Feasibility::Infeasible(v) => {
+            let text = format!("infeasible: {v}");
+            (Feasibility::Infeasible(v), text)
+        }
+    })
 }

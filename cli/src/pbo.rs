@@ -120,3 +120,225 @@ impl PboState {
         Ok(PboState { names, glisp })
     }
 }
+
+/// θ in the one format (`--theta` accepts it), with the names.
+fn fmt_theta(names: &[String], theta: &[f64]) -> String {
+    format!("{} ({})", crate::theta::format(theta), names.join(","))
+}
+
+/// What `pbo init` sets.
+#[derive(Debug, Clone)]
+pub struct InitSettings {
+    /// `LO:HI,…`.
+    pub bounds: String,
+    /// `a,b,…`.
+    pub names: String,
+    /// N.
+    pub budget: usize,
+    /// N̄.
+    pub initial: usize,
+    /// δ_E.
+    pub delta: f64,
+    /// Random seed.
+    pub seed: u64,
+}
+
+/// `pbo init`: creates the state file (never overwrites one). Returns what to print.
+pub fn init(state: &Path, s: &InitSettings) -> Result<String> {
+    let bounds = parse_bounds(&s.bounds)?;
+    let names: Vec<String> = s.names.split(',').map(|n| n.trim().to_owned()).collect();
+    if names.len() != bounds.dim() || names.iter().any(String::is_empty) {
+        return Err(Error::invalid(
+            "--names",
+            &s.names,
+            format!("{} names for {} bounds", names.len(), bounds.dim()),
+        ));
+    }
+    let _lock = crate::files::Lock::acquire(state)?;
+    if state.exists() {
+        return Err(Error::file(
+            state,
+            0,
+            "state file exists already; remove it first to start a new optimisation",
+        ));
+    }
+    let settings = glis::Settings {
+        budget: s.budget,
+        initial: Some(s.initial),
+        delta_e: s.delta,
+        seed: s.seed,
+        ..glis::Settings::default()
+    };
+    let glisp = Glisp::new(bounds, settings).map_err(|e| Error::glis("pbo init", e))?;
+    PboState { names, glisp }.save(state)?;
+    Ok(format!(
+        "created {} (budget {}, initial {}, delta {}, seed {})",
+        state.display(),
+        s.budget,
+        s.initial,
+        s.delta,
+        s.seed
+    ))
+}
+
+/// `pbo ask`: the next parameter set to test and the incumbent (saved when new).
+pub fn ask(state: &Path, as_json: bool) -> Result<String> {
+    let _lock = crate::files::Lock::acquire(state)?;
+    let mut st = PboState::load(state)?;
+    if st.glisp.is_done() {
+        let best = st.glisp.best().map(<[f64]>::to_vec);
+        return Ok(if as_json {
+            json!({"iteration": st.glisp.samples().len(), "phase": "active",
+                "candidate": best, "incumbent": null, "names": st.names, "done": true})
+            .to_string()
+        } else {
+            format!(
+                "done: all {} parameter sets tested; best {}",
+                st.glisp.settings().budget,
+                fmt_theta(&st.names, &best.unwrap_or_default())
+            )
+        });
+    }
+    let was_pending = st.glisp.is_pending();
+    let q = st
+        .glisp
+        .ask()
+        .map_err(|e| Error::glis(format!("{}: pbo ask", state.display()), e))?;
+    if !was_pending {
+        st.save(state)?;
+    }
+    if as_json {
+        return Ok(json!({
+            "iteration": q.iteration,
+            "phase": q.phase,
+            "candidate": q.candidate,
+            "incumbent": q.incumbent,
+            "names": st.names,
+            "done": false,
+        })
+        .to_string());
+    }
+    let phase = match q.phase {
+        glis::Phase::Initial => "initial",
+        glis::Phase::Active => "active",
+    };
+    Ok(format!(
+        "iteration {} of {} ({phase}): test   {}\ncompare with the incumbent: {}",
+        q.iteration,
+        st.glisp.settings().budget,
+        fmt_theta(&st.names, &q.candidate),
+        fmt_theta(&st.names, &q.incumbent)
+    ))
+}
+
+/// `pbo tell`: records `answer` for the pending query (with `iteration`, only if that is the
+/// pending one).
+pub fn tell(state: &Path, answer: glis::Answer, iteration: Option<usize>) -> Result<String> {
+    let _lock = crate::files::Lock::acquire(state)?;
+    let mut st = PboState::load(state)?;
+    if let Some(k) = iteration {
+        let pending = if st.glisp.is_pending() {
+            Some(
+                st.glisp
+                    .ask()
+                    .map_err(|e| Error::glis("the pending query", e))?,
+            )
+        } else {
+            None
+        };
+        let why = match pending {
+            Some(q) if q.iteration == k => None,
+            Some(q) => Some(format!("the pending query is iteration {}", q.iteration)),
+            None => Some("no query is pending".to_string()),
+        };
+        if let Some(why) = why {
+            return Err(Error::invalid(
+                "--iteration",
+                k,
+                format!("{why} (run `copaint pbo ask`); nothing was recorded"),
+            ));
+        }
+    }
+    st.glisp
+        .tell(answer)
+        .map_err(|e| Error::glis(format!("{}: pbo tell", state.display()), e))?;
+    st.save(state)?;
+    Ok(format!(
+        "answer {} of {} recorded; best {}",
+        st.glisp.answers().len(),
+        st.glisp.settings().budget - 1,
+        fmt_theta(&st.names, st.glisp.best().unwrap_or_default())
+    ))
+}
+
+/// `pbo best`.
+pub fn best(state: &Path, as_json: bool) -> Result<String> {
+    let st = PboState::load(state)?;
+    let best = st.glisp.best();
+    let n = st.glisp.answers().len();
+    Ok(match (as_json, best) {
+        (true, _) => json!({"best": best, "names": st.names, "answers": n}).to_string(),
+        (false, Some(b)) => format!("best after {n} answers: {}", fmt_theta(&st.names, b)),
+        (false, None) => "no parameter set tested yet (run `copaint pbo ask`)".to_string(),
+    })
+}
+
+/// `pbo status`.
+pub fn status(state: &Path, as_json: bool) -> Result<String> {
+    use std::fmt::Write as _;
+    let st = PboState::load(state)?;
+    let g = &st.glisp;
+    let s = g.settings();
+    let dim = g.bounds().dim();
+    if as_json {
+        let bounds: Vec<[f64; 2]> = (0..dim)
+            .map(|i| [g.bounds().lower()[i], g.bounds().upper()[i]])
+            .collect();
+        let recal: Vec<Value> = g
+            .recalibrations()
+            .iter()
+            .map(|r| json!({"samples": r.samples, "epsilon": r.epsilon_after}))
+            .collect();
+        return Ok(json!({
+            "names": st.names,
+            "bounds": bounds,
+            "budget": s.budget,
+            "initial": s.initial_samples(dim),
+            "delta": s.delta_e,
+            "seed": s.seed,
+            "samples": g.samples().len(),
+            "answers": g.answers().len(),
+            "pending": g.is_pending(),
+            "done": g.is_done(),
+            "epsilon": g.epsilon(),
+            "recalibrations": recal,
+            "best": g.best(),
+            "history": g.history(),
+        })
+        .to_string());
+    }
+    let mut out = format!(
+        "{}: {} of {} answers, {} samples, pending query: {}, done: {}, epsilon {:.4}",
+        state.display(),
+        g.answers().len(),
+        s.budget - 1,
+        g.samples().len(),
+        g.is_pending(),
+        g.is_done(),
+        g.epsilon()
+    );
+    for h in g.history() {
+        let _ = write!(
+            out,
+            "\n  {:>2}: {} -> {:?}{}",
+            h.iteration,
+            fmt_theta(&st.names, &h.candidate),
+            h.preference,
+            if h.feasible { "" } else { " (infeasible)" }
+        );
+    }
+    if let Some(b) = g.best() {
+        let _ = write!(out, "\nbest: {}", fmt_theta(&st.names, b));
+    }
+    Ok(out)
+}

@@ -114,6 +114,30 @@ impl RunRecord {
         crate::hand::trace_to_trajectory(&self.hand_readings)
     }
 
+    /// One paragraph on the run: cycles, missed cycles, peak speed, the hand, the outcome.
+    pub fn summary(&self) -> String {
+        let mut text = format!(
+            "{} cycles ({:.1} s), {} missed controller cycles (largest gap {:.1} ms), peak joint speed {:.3} rad/s, {} saturated DMP steps",
+            self.cycles,
+            self.duration_s,
+            self.missed_cycles,
+            1000.0 * self.max_gap_s,
+            self.peak_joint_speed,
+            self.saturated_steps
+        );
+        if let Some(h) = self.hand {
+            text += &format!(
+                "\nhand: {} datagrams, {} malformed, {} from other senders, {} with t going backwards, {} times stale ({} cycles on the last goal)",
+                h.received, h.malformed, h.foreign, h.backwards, h.stale_events, h.stale_cycles
+            );
+        }
+        text += &match self.feasibility.violation() {
+            Some(v) => format!("\nstopped: {v}"),
+            None => "\ncompleted".to_string(),
+        };
+        text
+    }
+
     /// The robot's actual flange trajectory as a trajectory file.
     pub fn robot_trajectory(&self) -> crate::trace::Trajectory {
         crate::trace::Trajectory {

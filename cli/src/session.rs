@@ -7,9 +7,9 @@
 //! (`static.csv`, `runs/run-NN.csv`, `optimized.csv`, `t,x,y,z,qx,qy,qz,qw`), the layout
 //! `copaint metrics` and `copaint metrics study` read.
 
-use crate::cell::{Cell, CellConfig, RunPlan};
+use crate::cell::{Cell, CellConfig, RobotTarget, RunPlan};
 use crate::error::{Error, Result};
-use crate::hand::{CsvHand, HandSource, HandSpec, UdpHand};
+use crate::hand::HandSpec;
 use crate::protocol::{self, Answerer, CellExecutor, Event, Observer, Outcome, RunKind, Told};
 use crate::record::{ProtocolSettings, RunRecord, SessionRecord};
 use glis::{Answer, Glisp, Preference};
@@ -18,18 +18,6 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Duration;
-
-/// The robot of a session.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RobotTarget {
-    /// An in-process simulator (`lockstep`: faster than real time).
-    Sim {
-        /// One 2 ms cycle per command.
-        lockstep: bool,
-    },
-    /// A controller at this address (RTDE 30004, script port 30003).
-    Host(String),
-}
 
 /// What `copaint session` was asked to do. `None` settings take the stored value on a
 /// resume and the default for a new session.
@@ -462,20 +450,8 @@ pub fn run(
         idle_sleep: lockstep.then_some(Duration::from_millis(1)),
         ..CellConfig::default()
     };
-    let mut cell = match &cfg.robot {
-        RobotTarget::Sim { lockstep } => Cell::simulated(model, *lockstep, cell_cfg)?,
-        RobotTarget::Host(h) => Cell::robot(h, 30004, 30003, model, cell_cfg)?,
-    };
-    let mut hand: Box<dyn HandSource> = match &cfg.hand {
-        HandSpec::Csv(p) => Box::new(CsvHand::read(p)?),
-        HandSpec::Udp { bind, from } => Box::new(UdpHand::bind(
-            bind,
-            *from,
-            Duration::from_secs_f64(cfg.hand_timeout_s),
-            Duration::from_secs(30),
-        )?),
-        HandSpec::Virtual => return Err(Error::Runtime("no hand source".into())),
-    };
+    let mut cell = Cell::connect(&cfg.robot, model, cell_cfg)?;
+    let mut hand = crate::hand::open(&cfg.hand, cfg.hand_timeout_s)?;
     let live_hand = hand.is_live();
     let shared = RefCell::new(out);
     let mut observer = Folder {

@@ -7,7 +7,6 @@
 //! `DIR/ID/optimized.csv` (hand traces `t,x,y,z`, extra columns ignored).
 
 use crate::cmd::print;
-use crate::report::tables;
 use anyhow::bail;
 use ergo_metrics::{Settings, Subject};
 use std::path::PathBuf;
@@ -115,7 +114,9 @@ pub fn run(args: MetricsArgs) -> anyhow::Result<()> {
     if args.common.json {
         print(&serde_json::to_string_pretty(&report)?)
     } else {
-        print(&tables::participant(&report, &subject, s_path, o_path))
+        print(&copaint::metrics::participant_table(
+            &report, &subject, s_path, o_path,
+        ))
     }
 }
 
@@ -150,6 +151,6 @@ fn run_study(args: StudyArgs) -> anyhow::Result<()> {
     if args.common.json {
         print(&serde_json::to_string_pretty(&study)?)
     } else {
-        print(&tables::study(&study))
+        print(&copaint::metrics::study_table(&study))
     }
 }

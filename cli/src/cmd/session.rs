@@ -2,9 +2,10 @@
 //! answers from standard input; at the end θ* and the ergonomics metrics of the static vs
 //! the optimised test.
 
+use copaint::cell::RobotTarget;
 use copaint::hand::HandSpec;
 use copaint::protocol::Outcome;
-use copaint::session::{RobotTarget, SessionConfig};
+use copaint::session::SessionConfig;
 use std::path::PathBuf;
 
 /// Arguments of `copaint session`.
@@ -64,7 +65,11 @@ pub fn run(args: SessionArgs) -> anyhow::Result<()> {
         height_m: args.height,
         base_height_m: args.base_height,
         robot: match args.robot {
-            Some(h) => RobotTarget::Host(h),
+            Some(host) => RobotTarget::Host {
+                host,
+                rtde_port: 30004,
+                script_port: 30003,
+            },
             None => RobotTarget::Sim {
                 lockstep: args.lockstep,
             },
@@ -100,7 +105,7 @@ pub fn run(args: SessionArgs) -> anyhow::Result<()> {
             None => {
                 text += "no ergonomics metrics: the static or the optimised test has no hand trace"
             }
-            Some((s, o)) => match crate::report::tables::report_text(
+            Some((s, o)) => match copaint::metrics::report_text(
                 &s,
                 &o,
                 end.record.height_m,

@@ -3,4 +3,3 @@
 pub mod markdown;
 pub mod plots;
 pub mod study_plots;
-pub mod tables;

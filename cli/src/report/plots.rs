@@ -63,50 +63,7 @@ pub struct ZPanel<'a> {
     pub opt_xi: &'a [f64],
 }
 
-fn gauss(x: f64, mean: f64, std: f64) -> f64 {
-    let z = (x - mean) / std;
-    (-0.5 * z * z).exp() / (std * (2.0 * std::f64::consts::PI).sqrt())
-}
-
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
-    (m, var.sqrt())
-}
-
-/// A density histogram of `v` over `[lo, hi]` as the corner points of a step line, each bin
-/// scaled by `weight` (the share of the samples it stands for).
-fn step_density(v: &[f64], lo: f64, hi: f64, bins: usize, weight: f64) -> Vec<(f64, f64)> {
-    let width = (hi - lo) / bins as f64;
-    let mut counts = vec![0usize; bins];
-    for &x in v {
-        let b = (((x - lo) / width).floor().max(0.0) as usize).min(bins - 1);
-        counts[b] += 1;
-    }
-    let scale = weight / (v.len().max(1) as f64 * width);
-    let mut pts = vec![(lo, 0.0)];
-    for (b, &c) in counts.iter().enumerate() {
-        let x0 = lo + b as f64 * width;
-        let y = c as f64 * scale;
-        pts.push((x0, y));
-        pts.push((x0 + width, y));
-    }
-    pts.push((hi, 0.0));
-    pts
-}
-
-/// Range covering every value with a margin; never empty.
-fn range(values: impl Iterator<Item = f64>, margin: f64) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    if !lo.is_finite() || !hi.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = ((hi - lo) * margin).max(1e-3);
-    (lo - pad, hi + pad)
-}
+use copaint::figures::{gauss, mean_std, range, step_density};
 
 /// One curve of a panel: data, its Gaussian, a colour and a legend label.
 struct Curve<'a> {
