@@ -37,3 +37,30 @@ fn bad_arguments_are_usage_errors() {
         );
     }
 }
+
+#[test]
+fn a_non_loopback_host_needs_allow_remote() {
+    let out = sim(&["--host", "0.0.0.0", "--duration", "0.2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--allow-remote"));
+    let out = sim(&[
+        "--host",
+        "0.0.0.0",
+        "--allow-remote",
+        "--rtde-port",
+        "0",
+        "--dashboard-port",
+        "0",
+        "--script-port",
+        "0",
+        "--duration",
+        "0.2",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("RTDE 0.0.0.0:"));
+}

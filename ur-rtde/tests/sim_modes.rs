@@ -438,3 +438,36 @@ fn move_l_keeps_the_tool_on_the_straight_line() {
         |r| matches!(r.command, ur_rtde::sim::TargetCommand::MoveL { pose, .. } if pose == goal)
     ));
 }
+
+/// Dashboard `load` finds only the programs on the simulated disk.
+#[test]
+fn load_refuses_missing_programs() {
+    let s = Simulator::start(SimConfig {
+        programs: Some(vec!["paint.urp".into()]),
+        ..SimConfig::ephemeral()
+    })
+    .unwrap();
+    let mut d = dash(&s);
+    assert_eq!(
+        d.command("load nothere.urp").unwrap(),
+        "File not found: nothere.urp"
+    );
+    assert!(matches!(
+        d.load("nothere.urp"),
+        Err(Error::Dashboard { .. })
+    ));
+    assert_eq!(
+        d.command("get loaded program").unwrap(),
+        "No program loaded"
+    );
+    d.load("paint.urp").unwrap();
+    assert_eq!(
+        d.command("get loaded program").unwrap(),
+        "Loaded program: paint.urp"
+    );
+    assert_eq!(
+        SimConfig::strict().programs,
+        Some(Vec::new()),
+        "the binary's disk is empty"
+    );
+}

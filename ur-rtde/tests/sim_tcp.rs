@@ -519,6 +519,18 @@ fn dashboard_commands_and_program_state() {
         .unwrap()
         .starts_with("could not understand"));
     assert!(matches!(d.command("a\nb"), Err(Error::Dashboard { .. })));
+    // PolyScope 5 commands beyond the basic set, and stop with nothing running.
+    assert_eq!(d.command("addToLog hello").unwrap(), "Added log message");
+    assert!(s.log().iter().any(|l| l == "dashboard addToLog: hello"));
+    assert_eq!(d.command("popup Hi there").unwrap(), "showing popup");
+    assert_eq!(d.command("close popup").unwrap(), "closing popup");
+    assert_eq!(d.command("isProgramSaved").unwrap(), "true paint.urp");
+    assert_eq!(d.command("get operational mode").unwrap(), "NONE");
+    assert_eq!(
+        d.command("load installation default.installation").unwrap(),
+        "Loading installation: default.installation"
+    );
+    d.stop().unwrap();
     // A dashboard stop ends our control program.
     let mut ctl = control(&s, 2.0);
     ctl.idle().unwrap();
@@ -866,4 +878,72 @@ fn inputs_while_not_started_are_ignored() {
         );
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// Outputs change only under their mask: pin 5 then pin 3 leaves both set, clearing pin 5
+/// keeps pin 3; analog channel 1 leaves channel 0 alone; the speed slider needs its mask.
+#[test]
+fn outputs_follow_their_masks() {
+    let s = sim(false);
+    let mut c = client(&s);
+    let inputs = c
+        .setup_inputs(&[
+            "standard_digital_output_mask",
+            "standard_digital_output",
+            "standard_analog_output_mask",
+            "standard_analog_output_0",
+            "standard_analog_output_1",
+            "speed_slider_mask",
+            "speed_slider_fraction",
+        ])
+        .unwrap();
+    c.setup_outputs(
+        &[
+            "actual_digital_output_bits",
+            "standard_analog_output0",
+            "standard_analog_output1",
+            "target_speed_fraction",
+        ],
+        500.0,
+    )
+    .unwrap();
+    c.start().unwrap();
+    let mut send = |dmask: u8, d: u8, amask: u8, a: [f64; 2], smask: u32, f: f64| {
+        c.send(
+            &inputs,
+            &[
+                Value::Uint8(dmask),
+                Value::Uint8(d),
+                Value::Uint8(amask),
+                Value::Double(a[0]),
+                Value::Double(a[1]),
+                Value::Uint32(smask),
+                Value::Double(f),
+            ],
+        )
+        .unwrap();
+        // A few cycles for the package to be applied.
+        for _ in 0..5 {
+            c.receive().unwrap();
+        }
+        let st = c.receive().unwrap();
+        let bits = match st.get("actual_digital_output_bits").unwrap() {
+            Value::Uint64(b) => b,
+            other => panic!("{other:?}"),
+        };
+        (
+            bits,
+            st.f64("standard_analog_output0").unwrap(),
+            st.f64("standard_analog_output1").unwrap(),
+            st.f64("target_speed_fraction").unwrap(),
+        )
+    };
+    assert_eq!(send(1 << 5, 1 << 5, 0b01, [0.3, 9.0], 0, 0.2).0, 1 << 5);
+    let (bits, a0, a1, speed) = send(1 << 3, 0xff, 0b10, [9.0, 0.7], 1, 0.4);
+    assert_eq!(bits, (1 << 5) | (1 << 3), "pin 3 set, pin 5 kept");
+    assert_eq!((a0, a1), (0.3, 0.7), "channel 1 leaves channel 0 alone");
+    assert_eq!(speed, 0.4);
+    let (bits, _, _, speed) = send(1 << 5, 0, 0, [0.0, 0.0], 0, 0.9);
+    assert_eq!(bits, 1 << 3, "pin 5 cleared, pin 3 kept");
+    assert_eq!(speed, 0.4, "no mask, no change");
 }

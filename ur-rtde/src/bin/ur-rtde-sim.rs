@@ -3,20 +3,21 @@
 //! ```text
 //! ur-rtde-sim [--host 127.0.0.1] [--rtde-port 30004] [--dashboard-port 29999]
 //!             [--script-port 30003] [--duration SECONDS] [--lockstep] [--ready]
-//!             [--local-control]
+//!             [--local-control] [--program NAME.urp]... [--allow-remote]
 //! ```
 
 use std::process::ExitCode;
 use std::time::Duration;
 use ur_rtde::sim::{SimConfig, Simulator};
 
-const USAGE: &str = "usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep] [--ready] [--local-control]
+const USAGE: &str = "usage: ur-rtde-sim [--host IP] [--rtde-port P] [--dashboard-port P] [--script-port P] [--duration S] [--lockstep] [--ready] [--local-control] [--program NAME.urp]... [--allow-remote]
 
 A UR5e controller simulator: RTDE (30004), dashboard (29999) and script port (30003) on
-127.0.0.1 by default, until killed or --duration seconds have passed. It boots as a UR5e
+127.0.0.1 by default (another address than loopback needs --allow-remote), until killed or --duration seconds have passed. It boots as a UR5e
 does, POWER_OFF with the brakes engaged: dashboard `power on`, then `brake release`, before a
 program runs. --ready starts RUNNING instead; --local-control refuses remote commands and
-programs as a pendant in local mode does.";
+programs as a pendant in local mode does. Dashboard `load` finds only the programs named
+with --program (none by default: `File not found`).";
 
 /// What the command line asks for.
 enum Command {
@@ -26,6 +27,7 @@ enum Command {
 
 fn parse(args: &[String]) -> Result<Command, String> {
     let mut cfg = SimConfig::strict();
+    let mut allow_remote = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
@@ -55,10 +57,21 @@ fn parse(args: &[String]) -> Result<Command, String> {
             }
             "--lockstep" => cfg.lockstep = true,
             "--ready" => cfg.ready = true,
+            "--allow-remote" => allow_remote = true,
+            "--program" => {
+                let v = val(a)?;
+                cfg.programs.get_or_insert_with(Vec::new).push(v);
+            }
             "--local-control" => cfg.remote_control = false,
             "-h" | "--help" => return Ok(Command::Help),
             other => return Err(format!("unknown argument {other:?}")),
         }
+    }
+    if !cfg.host.is_loopback() && !allow_remote {
+        return Err(format!(
+            "--host {} accepts connections from other machines (anyone on the network could drive the simulated robot's clients): add --allow-remote to mean it",
+            cfg.host
+        ));
     }
     Ok(Command::Run(Box::new(cfg)))
 }

@@ -121,10 +121,36 @@ pub(crate) fn reply(shared: &Shared, line: &str) -> (String, bool) {
         "close popup" => "closing popup".to_owned(),
         "restart safety" => "Restarting safety".to_owned(),
         "quit" => return ("Disconnected".to_owned(), true),
+        "get operational mode" => "NONE".to_owned(),
+        "isProgramSaved" => format!("true {name}"),
+        "clear operational mode" => {
+            "No longer controlling the operational mode. Current operational mode: 'NONE'."
+                .to_owned()
+        }
+        c if c.starts_with("addToLog ") => {
+            let msg = c.trim_start_matches("addToLog ").to_owned();
+            r.log(format!("dashboard addToLog: {msg}"));
+            "Added log message".to_owned()
+        }
+        c if c.starts_with("popup ") => {
+            r.modes.popup = Some(c.trim_start_matches("popup ").to_owned());
+            "showing popup".to_owned()
+        }
+        c if c.starts_with("load installation ") => {
+            format!(
+                "Loading installation: {}",
+                c.trim_start_matches("load installation ")
+            )
+        }
         c if c.starts_with("load ") => {
             let file = c.trim_start_matches("load ").trim().to_owned();
-            r.loaded = Some(file.clone());
-            format!("Loading program: {file}")
+            let exists = shared.programs.as_ref().is_none_or(|p| p.contains(&file));
+            if exists {
+                r.loaded = Some(file.clone());
+                format!("Loading program: {file}")
+            } else {
+                format!("File not found: {file}")
+            }
         }
         c => format!("could not understand: '{c}'"),
     };

@@ -70,6 +70,9 @@ pub struct SimConfig {
     pub brake_release_delay: Duration,
     /// `unlock protective stop` is refused until this long after the stop (5 s on a UR5e).
     pub unlock_delay: Duration,
+    /// The programs on the controller's disk that dashboard `load` finds (`File not found`
+    /// for others); `None` lets any name load.
+    pub programs: Option<Vec<String>>,
     /// How many received motion commands [`SimHandle::received_targets`] keeps (the oldest
     /// are dropped beyond it and counted in [`SimCounters::targets_dropped`]; 0 keeps none).
     pub target_log_capacity: usize,
@@ -95,6 +98,7 @@ impl Default for SimConfig {
             target_log_capacity: 1 << 20,
             ready: true,
             remote_control: true,
+            programs: None,
             power_on_delay: Duration::from_millis(2500),
             brake_release_delay: Duration::from_millis(1500),
             unlock_delay: Duration::from_secs(5),
@@ -108,6 +112,7 @@ impl SimConfig {
     pub fn strict() -> SimConfig {
         SimConfig {
             ready: false,
+            programs: Some(Vec::new()),
             ..SimConfig::default()
         }
     }
@@ -165,6 +170,7 @@ pub(crate) struct Shared {
     pub steps_cv: Condvar,
     pub latest: Mutex<Arc<Snapshot>>,
     pub next_conn: AtomicU64,
+    pub programs: Option<Vec<String>>,
     pub clients: AtomicU64,
     pub version: ControllerVersion,
     pub deadline: Option<Instant>,
@@ -337,6 +343,7 @@ impl Simulator {
             steps_cv: Condvar::new(),
             latest: Mutex::new(first),
             next_conn: AtomicU64::new(1),
+            programs: config.programs.clone(),
             clients: AtomicU64::new(0),
             version: config.controller_version,
             deadline: config.duration.map(|d| Instant::now() + d),

@@ -457,6 +457,23 @@ pub struct SimCounters {
     pub programs_refused: u64,
 }
 
+/// The controller's input registers for outputs with a mask: the masks and the values.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct MaskedIo {
+    /// standard, configurable, tool digital output masks.
+    pub masks: [u8; 3],
+    /// Their values.
+    pub values: [u8; 3],
+    /// standard_analog_output_mask (bit 0: channel 0, bit 1: channel 1).
+    pub analog_mask: u8,
+    /// standard_analog_output_0/1.
+    pub analog: [f64; 2],
+    /// speed_slider_mask (bit 0: apply the fraction).
+    pub speed_mask: u32,
+    /// speed_slider_fraction.
+    pub speed: f64,
+}
+
 pub(crate) struct Robot {
     pub s: Snapshot,
     pub motion: Motion,
@@ -481,6 +498,8 @@ pub(crate) struct Robot {
     pub exact_delivery: bool,
     /// Power, brakes, remote control, safety.
     pub modes: Modes,
+    /// The masked output inputs as last written.
+    pub io: MaskedIo,
     /// The active TCP offset from the flange (`set_tcp`; the identity by default).
     pub tcp: Option<nalgebra::Isometry3<f64>>,
     /// The servo stream the controller checks (position, speed, acceleration), and the cycle
@@ -561,6 +580,7 @@ impl Robot {
             modes: Modes::new(modes),
             servo_check: None,
             tcp: None,
+            io: MaskedIo::default(),
         };
         r.update_cartesian(0.0);
         r
@@ -713,15 +733,45 @@ impl Robot {
             ("input_bit_registers32_to_63", Value::Uint32(x)) => {
                 self.s.in_bits = (self.s.in_bits & !(0xffff_ffff << 32)) | (u128::from(x) << 32)
             }
-            ("speed_slider_fraction", Value::Double(x)) if x.is_finite() => {
-                self.s.speed_fraction = x.clamp(0.0, 1.0)
+            // Outputs change only where their mask says so (a mask register the controller
+            // keeps): a mask and its value in one package give the same result in either order.
+            ("speed_slider_mask", Value::Uint32(x)) => self.io.speed_mask = x,
+            ("speed_slider_fraction", Value::Double(x)) => self.io.speed = x,
+            ("standard_digital_output_mask", Value::Uint8(x)) => self.io.masks[0] = x,
+            ("standard_digital_output", Value::Uint8(x)) => self.io.values[0] = x,
+            ("configurable_digital_output_mask", Value::Uint8(x)) => self.io.masks[1] = x,
+            ("configurable_digital_output", Value::Uint8(x)) => self.io.values[1] = x,
+            ("tool_digital_output_mask", Value::Uint8(x)) => self.io.masks[2] = x,
+            ("tool_digital_output", Value::Uint8(x)) => self.io.values[2] = x,
+            ("standard_analog_output_mask", Value::Uint8(x)) => self.io.analog_mask = x,
+            ("standard_analog_output_0", Value::Double(x)) => self.io.analog[0] = x,
+            ("standard_analog_output_1", Value::Double(x)) => self.io.analog[1] = x,
+            _ => return,
+        }
+        self.apply_io(name);
+    }
+
+    /// Applies the masked output named by `field` (or its mask).
+    fn apply_io(&mut self, field: &str) {
+        let io = self.io;
+        let merge = |out: u8, k: usize| (out & !io.masks[k]) | (io.values[k] & io.masks[k]);
+        if field.starts_with("standard_digital_output") {
+            self.s.digital_out = merge(self.s.digital_out, 0);
+        } else if field.starts_with("configurable_digital_output") {
+            self.s.config_out = merge(self.s.config_out, 1);
+        } else if field.starts_with("tool_digital_output") {
+            self.s.tool_out = merge(self.s.tool_out, 2);
+        } else if field.starts_with("standard_analog_output") {
+            for ch in 0..2 {
+                if io.analog_mask & (1 << ch) != 0 && io.analog[ch].is_finite() {
+                    self.s.analog_out[ch] = io.analog[ch];
+                }
             }
-            ("standard_digital_output", Value::Uint8(x)) => self.s.digital_out = x,
-            ("configurable_digital_output", Value::Uint8(x)) => self.s.config_out = x,
-            ("tool_digital_output", Value::Uint8(x)) => self.s.tool_out = x,
-            ("standard_analog_output_0", Value::Double(x)) => self.s.analog_out[0] = x,
-            ("standard_analog_output_1", Value::Double(x)) => self.s.analog_out[1] = x,
-            _ => {}
+        } else if field.starts_with("speed_slider")
+            && io.speed_mask & 1 == 1
+            && io.speed.is_finite()
+        {
+            self.s.speed_fraction = io.speed.clamp(0.0, 1.0);
         }
     }
 
@@ -1274,7 +1324,9 @@ impl Robot {
             self.s.qd[j] = v;
             self.s.q[j] = q;
         }
-        self.s.target_q = goal.unwrap_or(self.s.q);
+        // target_q is the controller's setpoint this cycle (the simulated arm follows it
+        // exactly), not the motion's final goal.
+        self.s.target_q = self.s.q;
         let at_rest = self.s.qd.iter().all(|v| v.abs() < 1e-9);
         match self.motion {
             Motion::Stop { .. } if at_rest => {
