@@ -199,11 +199,15 @@ q_now = rr.getActualQ()
 flange = rc.getForwardKinematics()
 check(max(abs(a - b) for a, b in zip(flange, rr.getActualTCPPose())) < 1e-9, "getForwardKinematics() is actual_TCP_pose")
 rc.setTcp([0.0, 0.0, 0.1, 0.0, 0.0, 0.0])
-time.sleep(0.05)
-tcp = rr.getActualTCPPose()
 z_axis = [row[2] for row in rotation_of(flange)]
 expect = [flange[i] + 0.1 * z_axis[i] for i in range(3)]
-err = max(abs(tcp[i] - expect[i]) for i in range(3))
+end_t = time.time() + 2.0
+while True:  # the receive interface's copy of the state may lag the command a little
+    tcp = rr.getActualTCPPose()
+    err = max(abs(tcp[i] - expect[i]) for i in range(3))
+    if err < 1e-9 or time.time() > end_t:
+        break
+    time.sleep(0.01)
 check(err < 1e-9, f"setTcp: actual_TCP_pose is 0.1 m along the flange z axis (err {err:.1e})")
 back = rc.getInverseKinematics(tcp, q_now)
 err = max(abs(a - b) for a, b in zip(back, q_now))
@@ -234,6 +238,23 @@ check(len(path) > 20, f"moveL sampled {len(path)} poses on the way")
 check(off < 1e-3, f"moveL: the TCP within 1 mm of the straight line (max {off * 1000:.4f} mm)")
 end_p = rr.getActualTCPPose()
 check(max(abs(a - b) for a, b in zip(end_p[:3], goal_l[:3])) < 1e-6, "moveL reached the target")
+
+# Safety-limit queries and isSteady are answered; a motion that needs forces or a hand on the
+# arm fails (the program stops) instead of pretending to succeed.
+check(rc.isPoseWithinSafetyLimits(rr.getActualTCPPose()), "isPoseWithinSafetyLimits(actual pose)")
+check(not rc.isPoseWithinSafetyLimits([2.0, 0.0, 0.5, 0.0, 3.14, 0.0]), "isPoseWithinSafetyLimits(2 m away) is false")
+check(rc.isJointsWithinSafetyLimits(rr.getActualQ()), "isJointsWithinSafetyLimits(actual q)")
+check(not rc.isJointsWithinSafetyLimits([7.0, 0, 0, 0, 0, 0]), "isJointsWithinSafetyLimits(7 rad) is false")
+check(rc.isSteady(), "isSteady at rest")
+try:
+    ok = rc.teachMode()
+except RuntimeError:
+    ok = False
+time.sleep(0.1)
+check(not ok or not rc.isProgramRunning(), f"teachMode fails in the simulator (returned {ok}, program running {rc.isProgramRunning()})")
+if not rc.isProgramRunning():
+    check(rc.reuploadScript(), "the control script runs again after teachMode")
+    time.sleep(0.1)
 
 # A 1 rad servoJ jump: the controller makes a protective stop; unlock only after 5 s.
 q_now = rr.getActualQ()

@@ -9,6 +9,7 @@ use ur_rtde::control::{
     script, upload, ControlConfig, NotReady, RobotControl, ServoParams, StopCause,
 };
 use ur_rtde::dashboard::{DashboardClient, RobotMode, SafetyStatus};
+use ur_rtde::kinematics::Joints;
 use ur_rtde::protocol::Value;
 use ur_rtde::sim::{joint, safety, SimConfig, SimHandle, Simulator};
 use ur_rtde::Error;
@@ -470,4 +471,71 @@ fn load_refuses_missing_programs() {
         Some(Vec::new()),
         "the binary's disk is empty"
     );
+}
+
+/// ur_rtde's safety-limit query answers from the joint limits; a command that needs forces or
+/// a hand on the arm (teachMode) stops the program instead of pretending to succeed.
+#[test]
+fn safety_queries_are_answered_and_unsimulated_motions_fail() {
+    let s = Simulator::start(SimConfig::ephemeral()).unwrap();
+    run_ur_rtde_script(&s);
+    let mut c =
+        RtdeClient::connect("127.0.0.1", s.rtde_addr().port(), ClientConfig::default()).unwrap();
+    let mut names = vec!["input_int_register_0".to_owned()];
+    names.extend((0..6).map(|r| format!("input_double_register_{r}")));
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let inputs = c.setup_inputs(&names).unwrap();
+    c.setup_outputs(
+        &[
+            "output_int_register_0",
+            "output_int_register_1",
+            "runtime_state",
+        ],
+        500.0,
+    )
+    .unwrap();
+    c.start().unwrap();
+    // One command: send it until the script says done (2), then clear it (0 → ready, 1).
+    let mut command = |cmd: i32, q: Joints| -> (i32, u32) {
+        let mut v = vec![Value::Int32(cmd)];
+        v.extend(q.iter().map(|x| Value::Double(*x)));
+        let mut st = c.receive().unwrap();
+        for _ in 0..100 {
+            c.send(&inputs, &v).unwrap();
+            st = c.receive().unwrap();
+            if st.i32("output_int_register_0").unwrap() == 2
+                || st.u32("runtime_state").unwrap() != 2
+            {
+                break;
+            }
+        }
+        let answer = (
+            st.i32("output_int_register_1").unwrap(),
+            st.u32("runtime_state").unwrap(),
+        );
+        let mut clear = vec![Value::Int32(0)];
+        clear.extend([0.0; 6].iter().map(|x| Value::Double(*x)));
+        c.send(&inputs, &clear).unwrap();
+        for _ in 0..5 {
+            c.receive().unwrap();
+        }
+        answer
+    };
+    let q = SimConfig::default().initial_q;
+    assert_eq!(
+        command(37, [7.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        (0, 2),
+        "7 rad is outside"
+    );
+    assert_eq!(command(37, q), (1, 2));
+    assert_eq!(
+        command(36, [2.0, 0.0, 0.5, 0.0, std::f64::consts::PI, 0.0]).0,
+        0,
+        "2 m is out of reach"
+    );
+    assert_eq!(command(18, q).1, 1, "teachMode stops the program");
+    assert!(s
+        .log()
+        .iter()
+        .any(|l| l.contains("teachMode") && l.contains("cannot be simulated")));
 }

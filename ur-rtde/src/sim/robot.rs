@@ -970,6 +970,15 @@ impl Robot {
         let q6 = |r: &Robot| std::array::from_fn::<f64, 6, _>(|j| r.s.in_double[off + j]);
         let mut executing = executing;
         let mut waiting = waiting;
+        if let Some(what) = unsimulated(cmd) {
+            // Refused, not faked: the program stops (the client's call fails) and the log
+            // says why.
+            self.log(format!(
+                "ur_rtde command {cmd} ({what}) cannot be simulated: program stopped"
+            ));
+            self.stop_program();
+            return;
+        }
         if RT.contains(&cmd) {
             if self.fresh_input {
                 match cmd {
@@ -1128,6 +1137,22 @@ impl Robot {
                         Some(q) => self.write_out_doubles(off, &q),
                         None => self.log(format!("get_inverse_kin: no solution for {pose:?}")),
                     }
+                }
+                36 | 37 => {
+                    // isPoseWithinSafetyLimits / isJointsWithinSafetyLimits: the joint
+                    // limits (the simulator has no safety planes); the answer in out int 1.
+                    let v = q6(self);
+                    let safe = if cmd == 36 {
+                        self.inverse_kin(&v, &self.s.q).is_some()
+                    } else {
+                        self.limits.check_position("q", &v).is_ok()
+                    };
+                    self.s.out_int[off + 1] = i32::from(safe);
+                }
+                47 => {
+                    // isSteady: the arm at rest.
+                    let steady = self.s.qd.iter().all(|v| v.abs() < 1e-9);
+                    self.s.out_int[off + 1] = i32::from(steady);
                 }
                 43 | 44 => {
                     // getForwardKinematics() / (q, tcp_offset): the pose in out 0..5.
@@ -1347,6 +1372,19 @@ impl Robot {
             _ => {}
         }
         self.update_cartesian(DT_S);
+    }
+}
+
+/// ur_rtde commands whose motion needs what the simulator does not have (forces, contact,
+/// a hand on the arm).
+fn unsimulated(cmd: i32) -> Option<&'static str> {
+    match cmd {
+        6 => Some("forceMode"),
+        18 => Some("teachMode"),
+        25 => Some("toolContact"),
+        51 => Some("moveUntilContact"),
+        52 => Some("freedriveMode"),
+        _ => None,
     }
 }
 
