@@ -282,6 +282,18 @@ rc.stopScript()
 time.sleep(0.2)
 check(not rc.isProgramRunning(), "stopScript stopped the program")
 rc.disconnect()
+
+# The upper register range (FLAG_UPPER_RANGE_REGISTERS: registers 24..47).
+flags = rtde_control.RTDEControlInterface.FLAG_UPPER_RANGE_REGISTERS | rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT
+ru = rtde_control.RTDEControlInterface(HOST, 500.0, flags)
+q_u = rr.getActualQ()
+goal_u = list(q_u)
+goal_u[0] += 0.2
+check(ru.moveJ(goal_u, 1.05, 1.4), "FLAG_UPPER_RANGE_REGISTERS: moveJ returned success")
+err = max(abs(a - b) for a, b in zip(rr.getActualQ(), goal_u))
+check(err < 1e-4, f"FLAG_UPPER_RANGE_REGISTERS: moveJ reached the target (max joint error {err:.2e})")
+ru.stopScript()
+ru.disconnect()
 rr.disconnect()
 
 print(f"{len(failures)} failed" if failures else "all interop checks passed")

@@ -20,10 +20,24 @@ pub(crate) fn recognise(text: &str) -> Option<(Program, Option<f64>)> {
         return Some((Program::Copaint, ours::watchdog_hz_of(text)));
     }
     if text.contains("def rtde_control():") {
+        // ur_rtde 1.6.5 writes the offset after the marker comment's line end
+        // (`reg_offset_int = # int register offset\n24    global …`): skip a comment,
+        // then take the leading digits.
         let offset = text
             .split("reg_offset_int =")
             .nth(1)
-            .and_then(|r| r.split_whitespace().next())
+            .map(|r| {
+                let r = r.trim_start();
+                let r = if r.starts_with('#') {
+                    r.split_once('\n').map_or("", |(_, rest)| rest)
+                } else {
+                    r
+                };
+                r.trim_start()
+                    .chars()
+                    .take_while(char::is_ascii_digit)
+                    .collect::<String>()
+            })
             .and_then(|n| n.parse::<usize>().ok())
             .filter(|n| *n == 0 || *n == 24)
             .unwrap_or(0);
@@ -54,6 +68,11 @@ fn start(r: &mut super::robot::Robot, text: &str) {
     }
     match recognise(text) {
         Some((program, watchdog)) => {
+            if let Program::UrRtde { offset, .. } = program {
+                r.log(format!(
+                    "script port: ur_rtde's rtde_control, registers from {offset}"
+                ));
+            }
             r.start_program(program);
             if let Some(hz) = watchdog.filter(|h| h.is_finite() && *h > 0.0) {
                 r.watchdog = Some(Watchdog {
@@ -111,5 +130,36 @@ pub(crate) fn serve(mut stream: TcpStream, shared: Arc<Shared>) {
     }
     if !text.is_empty() {
         run(&shared, &String::from_utf8_lossy(&text));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn offset_of(text: &str) -> Option<usize> {
+        match recognise(text)? {
+            (Program::UrRtde { offset, .. }, _) => Some(offset),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn ur_rtde_register_offsets_are_read_as_ur_rtde_writes_them() {
+        // ur_rtde 1.6.5 puts the value after the marker comment's line end.
+        let upper = "def rtde_control():\n    global reg_offset_float = # float register offset\n24    global reg_offset_int = # int register offset\n24\n";
+        assert_eq!(offset_of(upper), Some(24));
+        let lower = upper.replace("\n24", "\n0");
+        assert_eq!(offset_of(&lower), Some(0));
+        assert_eq!(
+            offset_of("def rtde_control():\n  reg_offset_int = 24\n"),
+            Some(24)
+        );
+        // Anything else falls back to the lower range.
+        assert_eq!(
+            offset_of("def rtde_control():\n  reg_offset_int = 7\n"),
+            Some(0)
+        );
+        assert_eq!(offset_of("def other():\nend\n"), None);
     }
 }
