@@ -947,3 +947,79 @@ fn outputs_follow_their_masks() {
     assert_eq!(bits, 1 << 3, "pin 5 cleared, pin 3 kept");
     assert_eq!(speed, 0.4, "no mask, no change");
 }
+
+/// Bounded threads: a port serves `max_connections` at once (more are closed at once and
+/// counted), and a connection that sends nothing for `idle_timeout` is closed.
+#[test]
+fn connections_are_capped_and_idle_ones_closed() {
+    let s = Simulator::start(SimConfig {
+        max_connections: 4,
+        idle_timeout: Duration::from_millis(300),
+        ..SimConfig::ephemeral()
+    })
+    .unwrap();
+    let open: Vec<TcpStream> = (0..4)
+        .map(|_| TcpStream::connect(s.dashboard_addr()).unwrap())
+        .collect();
+    // Each served connection gets the banner.
+    for mut c in &open {
+        c.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        let mut b = [0u8; 64];
+        assert!(c.read(&mut b).unwrap() > 0);
+    }
+    let mut extra = TcpStream::connect(s.dashboard_addr()).unwrap();
+    extra
+        .set_read_timeout(Some(Duration::from_secs(2)))
+        .unwrap();
+    let mut b = [0u8; 64];
+    assert_eq!(
+        extra.read(&mut b).unwrap_or(0),
+        0,
+        "closed without a banner"
+    );
+    assert!(s.counters().connections_refused >= 1);
+    // The idle ones are closed after the timeout (the read sees the close, not a timeout).
+    for mut c in &open {
+        assert_eq!(c.read(&mut b).unwrap_or(1), 0);
+    }
+    assert!(s.counters().idle_closed >= 4);
+    // And the port serves again.
+    let mut d = DashboardClient::connect(
+        "127.0.0.1",
+        s.dashboard_addr().port(),
+        Duration::from_secs(2),
+    )
+    .unwrap();
+    assert!(d.command("robotmode").unwrap().starts_with("Robotmode:"));
+    // An RTDE connection that only connects is idle too; a streaming one is not.
+    let mut idle = raw_connect(&s);
+    let mut streaming = client(&s);
+    streaming.setup_outputs(&["timestamp"], 10.0).unwrap();
+    streaming.start().unwrap();
+    assert_eq!(idle.read(&mut b).unwrap_or(1), 0);
+    for _ in 0..5 {
+        streaming.receive().unwrap();
+    }
+}
+
+/// A dashboard line beyond 4096 bytes is dropped with one reply; the next command works.
+#[test]
+fn dashboard_lines_are_capped() {
+    use std::io::{BufRead, BufReader};
+    let s = sim(false);
+    let mut t = TcpStream::connect(s.dashboard_addr()).unwrap();
+    t.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    let mut r = BufReader::new(t.try_clone().unwrap());
+    let mut line = String::new();
+    r.read_line(&mut line).unwrap();
+    assert!(line.starts_with("Connected"));
+    let mut long = vec![b'x'; 100_000];
+    long.extend_from_slice(b"\nrobotmode\n");
+    t.write_all(&long).unwrap();
+    line.clear();
+    r.read_line(&mut line).unwrap();
+    assert_eq!(line, "could not understand: '<line too long>'\n");
+    line.clear();
+    r.read_line(&mut line).unwrap();
+    assert_eq!(line, "Robotmode: RUNNING\n");
+}

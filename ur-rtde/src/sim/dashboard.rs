@@ -1,6 +1,6 @@
 //! The dashboard server (29999): a line protocol, one reply line per command.
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::sync::Arc;
 use std::time::Duration;
@@ -24,6 +24,9 @@ fn state_name(s: u32) -> &'static str {
         _ => "RESUMING",
     }
 }
+
+/// The longest command line the dashboard server takes.
+const MAX_LINE: usize = 4096;
 
 /// Commands a pendant in local control refuses (queries stay allowed).
 fn needs_remote(cmd: &str) -> bool {
@@ -170,15 +173,31 @@ pub(crate) fn serve(stream: TcpStream, shared: Arc<Shared>) {
     }
     let mut reader = BufReader::new(stream);
     let mut line = String::new();
+    let mut last_byte = Instant::now();
+    // A line longer than MAX_LINE is dropped up to its newline.
+    let mut discarding = false;
     while !shared.stopped() {
-        match reader.read_line(&mut line) {
+        // At most MAX_LINE + 1 bytes per read: memory stays bounded however long the line.
+        let room = (MAX_LINE + 1).saturating_sub(line.len()).max(1) as u64;
+        match (&mut reader).take(room).read_line(&mut line) {
             Ok(0) => return,
             Ok(_) => {
+                last_byte = Instant::now();
                 if !line.ends_with('\n') {
+                    if line.len() > MAX_LINE {
+                        line.clear();
+                        discarding = true;
+                    }
                     continue;
                 }
-                if line.len() > 4096 {
+                if discarding {
+                    discarding = false;
                     line.clear();
+                    if w.write_all(b"could not understand: '<line too long>'\n")
+                        .is_err()
+                    {
+                        return;
+                    }
                     continue;
                 }
                 let (out, quit) = reply(&shared, &line);
@@ -193,8 +212,9 @@ pub(crate) fn serve(stream: TcpStream, shared: Arc<Shared>) {
                     std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
                 ) =>
             {
-                if line.len() > 4096 {
-                    line.clear();
+                if last_byte.elapsed() >= shared.idle_timeout {
+                    shared.robot().counters.idle_closed += 1;
+                    return;
                 }
             }
             Err(_) => {

@@ -70,6 +70,12 @@ pub struct SimConfig {
     pub brake_release_delay: Duration,
     /// `unlock protective stop` is refused until this long after the stop (5 s on a UR5e).
     pub unlock_delay: Duration,
+    /// Connections each port serves at once (each has a thread); more are closed at once and
+    /// counted in [`SimCounters::connections_refused`].
+    pub max_connections: usize,
+    /// A connection that sends nothing for this long is closed (an RTDE connection that is
+    /// streaming outputs is never idle).
+    pub idle_timeout: Duration,
     /// The programs on the controller's disk that dashboard `load` finds (`File not found`
     /// for others); `None` lets any name load.
     pub programs: Option<Vec<String>>,
@@ -99,6 +105,8 @@ impl Default for SimConfig {
             ready: true,
             remote_control: true,
             programs: None,
+            max_connections: 32,
+            idle_timeout: Duration::from_secs(600),
             power_on_delay: Duration::from_millis(2500),
             brake_release_delay: Duration::from_millis(1500),
             unlock_delay: Duration::from_secs(5),
@@ -174,6 +182,8 @@ pub(crate) struct Shared {
     pub clients: AtomicU64,
     pub version: ControllerVersion,
     pub deadline: Option<Instant>,
+    pub max_connections: usize,
+    pub idle_timeout: Duration,
 }
 
 impl Shared {
@@ -288,20 +298,37 @@ fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>
 }
 
 /// Accepts connections until the simulator stops; each gets its own thread.
+/// At most `max_connections` per port (one thread each); beyond it a connection is closed at
+/// once and counted.
 fn accept_loop(
     listener: TcpListener,
     shared: Arc<Shared>,
     handler: fn(std::net::TcpStream, Arc<Shared>),
 ) {
+    let live = Arc::new(AtomicU64::new(0));
     while !shared.stopped() {
         match listener.accept() {
             Ok((stream, _)) => {
+                if live.load(Ordering::Relaxed) >= shared.max_connections as u64 {
+                    shared.robot().counters.connections_refused += 1;
+                    drop(stream);
+                    continue;
+                }
                 let _ = stream.set_nonblocking(false);
                 let _ = stream.set_nodelay(true);
                 let sh = shared.clone();
-                let _ = std::thread::Builder::new()
-                    .name("sim-conn".into())
-                    .spawn(move || handler(stream, sh));
+                let count = live.clone();
+                count.fetch_add(1, Ordering::Relaxed);
+                let spawned =
+                    std::thread::Builder::new()
+                        .name("sim-conn".into())
+                        .spawn(move || {
+                            handler(stream, sh);
+                            count.fetch_sub(1, Ordering::Relaxed);
+                        });
+                if spawned.is_err() {
+                    live.fetch_sub(1, Ordering::Relaxed);
+                }
             }
             Err(_) => std::thread::sleep(Duration::from_millis(5)),
         }
@@ -347,6 +374,8 @@ impl Simulator {
             clients: AtomicU64::new(0),
             version: config.controller_version,
             deadline: config.duration.map(|d| Instant::now() + d),
+            max_connections: config.max_connections,
+            idle_timeout: config.idle_timeout,
         });
         let mut threads = Vec::new();
         let sh = shared.clone();

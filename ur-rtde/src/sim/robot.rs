@@ -453,6 +453,10 @@ pub struct SimCounters {
     pub protective_stops: u64,
     /// Controller log lines dropped from the front of the full log.
     pub log_dropped: u64,
+    /// Connections closed at once because a port already served `max_connections`.
+    pub connections_refused: u64,
+    /// Connections closed after `idle_timeout` without a byte.
+    pub idle_closed: u64,
     /// Programs refused (robot not RUNNING, safety not NORMAL, local control).
     pub programs_refused: u64,
 }

@@ -92,10 +92,14 @@ impl Conn {
     fn run(&mut self, mut stream: TcpStream) {
         let mut fb = FrameBuffer::default();
         let mut buf = vec![0u8; 65536];
+        let mut last_byte = std::time::Instant::now();
         while !self.shared.stopped() {
             let n = match stream.read(&mut buf) {
                 Ok(0) => return,
-                Ok(n) => n,
+                Ok(n) => {
+                    last_byte = std::time::Instant::now();
+                    n
+                }
                 Err(e)
                     if matches!(
                         e.kind(),
@@ -103,6 +107,10 @@ impl Conn {
                     ) =>
                 {
                     if self.writer_dead() {
+                        return;
+                    }
+                    if self.streaming.is_none() && last_byte.elapsed() >= self.shared.idle_timeout {
+                        self.shared.robot().counters.idle_closed += 1;
                         return;
                     }
                     continue;

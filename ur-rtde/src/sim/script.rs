@@ -124,6 +124,10 @@ pub(crate) fn serve(mut stream: TcpStream, shared: Arc<Shared>) {
                     run(&shared, &String::from_utf8_lossy(&text));
                     text.clear();
                 }
+                if text.is_empty() && last.elapsed() >= shared.idle_timeout {
+                    shared.robot().counters.idle_closed += 1;
+                    return;
+                }
             }
             Err(_) => break,
         }
