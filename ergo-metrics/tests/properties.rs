@@ -388,7 +388,12 @@ fn lambda_x_baseline_rejections_and_overflow() {
     let r = report(&fine, &huge, 0).unwrap();
     assert!(r.lambda_x.is_finite() && r.lambda_z.is_finite());
     let three: Vec<_> = (0..9)
-        .map(|i| HandSample::new(0.0, [[-1e300, 0.0, 1e300][i % 3], 0.5, 1.0 + 0.1 * i as f64]))
+        .map(|i| {
+            HandSample::new(
+                0.0,
+                [[-1e300, 0.0, 1e300][i % 3], 0.5, 1.0 + 0.1 * i as f64],
+            )
+        })
         .collect();
     assert!(matches!(
         report(&fine, &three, 0),
