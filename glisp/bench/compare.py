@@ -13,8 +13,8 @@ Usage (from the workspace root, after
   python3 -m venv .venv && .venv/bin/pip install glis==2.0.2 pyswarm==0.6 pyDOE==0.3.8):
   .venv/bin/python glisp/bench/compare.py [SEEDS [PROBLEM[,PROBLEM…]|all [FIRST_SEED]]] [--ours-only]
 (default 30 seeds from 0, every problem). With GLIS_REFERENCE_CACHE=FILE the reference's final
-points are written to FILE, and `--ours-only` reads them from there instead of running the
-reference (for tuning: the reference is deterministic for a seed); GLIS_PER_SEED=FILE writes
+points (and, since 2026-12-15, its times) are written to FILE, and `--ours-only` reads them from
+there instead of running the reference (for tuning: the reference is deterministic for a seed); GLIS_PER_SEED=FILE writes
 every seed's gaps. It builds `cargo build --release -p glis --example glis_compare` itself and runs it (one
 process per seed, interleaved with the reference's run of the same seed).
 """
@@ -164,9 +164,9 @@ COORDINATE_BASINS = {"levy4": levy_basins(4), "michalewicz5": michalewicz_basins
 def in_global_basin(name, f, x):
     """True / False, or None where every local minimum is global (Branin) or f is convex."""
     if name in COORDINATE_BASINS:
-        return all(lo < xi < hi for xi, (lo, hi) in zip(x, COORDINATE_BASINS[name]))
+        return bool(all(lo < xi < hi for xi, (lo, hi) in zip(x, COORDINATE_BASINS[name])))
     if name in SECOND_MINIMUM:
-        return f(x) < SECOND_MINIMUM[name]
+        return bool(f(x) < SECOND_MINIMUM[name])
     return None
 
 
@@ -260,10 +260,11 @@ def main():
             if ours_only and key not in cache:
                 fb, xb, a, rc = math.nan, None, [], []
             elif ours_only:
-                fb, xb, a, rc = cache[key]["f"], np.array(cache[key]["x"]), [], []
+                c = cache[key]
+                fb, xb, a, rc = c["f"], np.array(c["x"]), c.get("active_s", []), c.get("recal_s", [])
             else:
                 fb, xb, a, rc = reference_run(f, lb, ub, budget, initial, seed)
-                cache[key] = {"f": fb, "x": xb.tolist()}
+                cache[key] = {"f": float(fb), "x": xb.tolist(), "active_s": a, "recal_s": rc}
             r["ref_gap"].append(fb - ours["f_star"])
             r["ref_act"] += a
             r["ref_rec"] += rc
@@ -292,7 +293,7 @@ def main():
     for (name, n, nb, r) in rows:
         og, rg = quartiles(r["our_gap"]), quartiles(r["ref_gap"])
         oa, orc = np.median(r["our_act"]), np.median(r["our_rec"])
-        if ours_only:
+        if not r["ref_act"]:
             times = f"| {oa * 1e3:.3f} ms | — | — | {orc * 1e3:.2f} ms | — | — |"
         else:
             ra, rrc = np.median(r["ref_act"]), np.median(r["ref_rec"])
