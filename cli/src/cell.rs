@@ -215,6 +215,7 @@ impl Cell {
                 },
             ),
         )?;
+        tracing::info!(rtde = %sim.rtde_addr(), lockstep, "simulator started; control program uploaded");
         Ok(Cell {
             sim: Some(sim),
             ctrl,
@@ -245,6 +246,12 @@ impl Cell {
                 },
             ),
         )?;
+        tracing::info!(
+            host,
+            rtde_port,
+            script_port,
+            "connected; control program uploaded"
+        );
         let here = current_joints(&mut ctrl)?;
         let start_q = start_joints(&model, &here, &cfg.limits)?;
         Ok(Cell {
@@ -317,6 +324,7 @@ impl Cell {
 
     /// Moves to the start pose and runs `plan` with `hand`.
     pub fn execute(&mut self, plan: RunPlan, hand: &mut dyn HandSource) -> Result<RunRecord> {
+        tracing::info!(?plan, "moving to the start pose");
         move_to(
             &mut self.ctrl,
             &self.start_q,
@@ -550,6 +558,7 @@ fn run_loop(
     }
     record.completed = violation.is_none() && record.cycles == n;
     if let Some(v) = violation {
+        tracing::warn!(violation = %v, cycles = record.cycles, "run stopped; robot stopped");
         record.feasibility = Feasibility::Infeasible(v);
         // Stop at once, then keep the watchdog fed while decelerating.
         ctl(
@@ -566,6 +575,13 @@ fn run_loop(
     record.hand = hand.stats();
     record.latent_cost = hand.latent_cost();
     record.wall_s = wall.elapsed().as_secs_f64();
+    tracing::info!(
+        cycles = record.cycles,
+        missed = record.missed_cycles,
+        peak_speed = record.peak_joint_speed,
+        wall_s = record.wall_s,
+        "run done"
+    );
     if record.cycles == 0 && n > 0 && record.is_feasible() {
         return Err(Error::Runtime(
             "the run did not execute a single cycle".into(),

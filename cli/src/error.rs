@@ -106,7 +106,8 @@ pub enum Error {
 /// How the command line sorts an error into exit codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ErrorClass {
-    /// Bad input: a file's content, a flag's value, a mismatching resume, a lock held.
+    /// Bad input: a file's content or a file that cannot be read, a flag's value, a
+    /// mismatching resume, a lock held.
     Input,
     /// A failure at run time: the robot, the connection, the hand, the disk.
     Runtime,
@@ -131,6 +132,13 @@ impl Error {
             | Error::Dmp { .. }
             | Error::Glis { .. }
             | Error::Metrics { .. } => ErrorClass::Input,
+            // A file that cannot be read is the caller's input; one that cannot be written is
+            // the disk's failure.
+            Error::Io { action, .. }
+                if action.starts_with("reading") || action.starts_with("opening") =>
+            {
+                ErrorClass::Input
+            }
             Error::Io { .. } | Error::Robot { .. } | Error::Hand(_) | Error::Runtime(_) => {
                 ErrorClass::Runtime
             }

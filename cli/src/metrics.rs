@@ -36,12 +36,16 @@ fn locate(e: MetricsError, s_path: &Path, o_path: &Path) -> Error {
 
 /// Refuses a report whose gains are not finite (a static σ so small that λ is infinite).
 fn check_finite(r: &Report, s_path: &Path) -> Result<()> {
-    for (name, v) in [("lambda_x", r.lambda_x), ("lambda_z", r.lambda_z)] {
+    for (name, v) in [
+        ("lambda_x", r.lambda_x),
+        ("lambda_z", r.lambda_z),
+        ("the static x std", r.x_static.std),
+    ] {
         if !v.is_finite() {
             return Err(Error::file(
                 s_path,
                 0,
-                format!("{name} = {v}: the static test's hand barely moved (σ ≈ 0), the gain is not defined"),
+                format!("{name} = {v}: σ is not finite (the hand positions overflow, or barely move): the gain is not defined"),
             ));
         }
     }

@@ -180,6 +180,7 @@ fn evaluate(
         plan: RunPlan::Dmp(theta),
     })?;
     if let Feasibility::Infeasible(v) = exec.check(theta)? {
+        tracing::info!(violation = %v, "not executed");
         observer.event(Event::NotExecuted {
             kind,
             violation: &v,
@@ -262,7 +263,12 @@ pub fn run(
             };
             (a, Told::Asked)
         };
+        let recalibrations = opt.recalibrations().len();
         opt.tell(answer).map_err(tell_err)?;
+        tracing::info!(preference = ?answer.preference, feasible = ?answer.feasible, ?told, "answer told");
+        if opt.recalibrations().len() > recalibrations {
+            tracing::info!(epsilon = opt.epsilon(), "ε recalibrated");
+        }
         rec.runs.push(rc);
         rec.answers.push(answer.preference);
         rec.glis = serde_json::to_value(opt.state())

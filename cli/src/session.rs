@@ -331,6 +331,7 @@ impl Observer for Folder<'_, '_> {
     }
 
     fn checkpoint(&mut self, record: &SessionRecord) -> Result<()> {
+        tracing::debug!(path = %self.path.display(), answers = record.answers.len(), "session saved");
         record.save(&self.path)
     }
 }

@@ -50,7 +50,15 @@ pub fn exit(err: &anyhow::Error) -> ExitCode {
     if is_broken_pipe(err) {
         return ExitCode::SUCCESS;
     }
-    eprintln!("error: {err:#}");
+    // Each cause once: the library's errors already name their source.
+    let mut message = err.to_string();
+    for cause in err.chain().skip(1) {
+        let c = cause.to_string();
+        if !message.contains(&c) {
+            message = format!("{message}: {c}");
+        }
+    }
+    eprintln!("error: {message}");
     if let Some(u) = err.downcast_ref::<Unfinished>() {
         return ExitCode::from(u.code);
     }
@@ -65,8 +73,17 @@ pub fn exit(err: &anyhow::Error) -> ExitCode {
 }
 
 /// The `tracing` subscriber: off unless `RUST_LOG` says otherwise (`RUST_LOG=copaint=info`
-/// shows what a session does), to stderr.
-pub fn init_tracing() {}
+/// shows what a session does: connections, program uploads, runs, stops, recalibrations,
+/// saves), to stderr.
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("off"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(true)
+        .try_init();
+}
 
 /// A number of seconds from a flag, finite and in `[lo, hi]`.
 pub fn seconds(flag: &str, v: f64, lo: f64, hi: f64) -> anyhow::Result<std::time::Duration> {
