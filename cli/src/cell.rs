@@ -518,20 +518,24 @@ fn run_loop(
             record.peak_joint_speed = record.peak_joint_speed.max(qd[j].abs());
         }
         if let Err(e) = cfg.limits.check_velocity("joint speed", &qd) {
-            violation = Some(
-                feasibility::from_limit_error(t, &e)
+            // A jump to another IK branch shows as a speed: say which it is.
+            let jump = feasibility::branch_jump(feasibility::Stage::Run, t, &q_prev, &q);
+            violation = Some(match jump {
+                Some(v) => v,
+                None => feasibility::from_limit_error(t, &e)
                     .ok_or_else(|| Error::robot(format!("t = {t:.3} s: speed check"), e))?,
-            );
+            });
             break;
         }
         // 4. Stream the target; the robot's next state comes back. ur-rtde refuses a target
         //    beyond the speed or acceleration limits before sending it.
         let s = match ctrl.step_servo_j(&q, &cfg.servo) {
             Err(ur_rtde::Error::Infeasible(v)) => {
-                violation = Some(Violation {
+                let jump = feasibility::branch_jump(feasibility::Stage::Run, t, &q_prev, &q);
+                violation = Some(jump.unwrap_or(Violation {
                     time_s: t,
                     ..feasibility::from_kinematics(feasibility::Stage::Run, &v)
-                });
+                }));
                 break;
             }
             r => ctl(&format!("cycle {k}, t = {t:.3} s: servo_j"), r)?,

@@ -157,8 +157,51 @@ pub fn from_kinematics(stage: Stage, v: &kinematics::Violation) -> Violation {
     }
 }
 
+/// The IK branch of a UR configuration: the elbow's side (sign of q3) and the wrist's (sign
+/// of sin q5). Moving from one branch to another passes through a singularity (the arm
+/// stretched, or wrist 1 and 3 aligned): the nearest IK solution then jumps.
+pub fn branch(q: &Joints) -> (bool, bool) {
+    (q[2] >= 0.0, q[4].sin() >= 0.0)
+}
+
+/// A branch change from `prev` to `q` at run time `time_s` (found at `stage`), as a
+/// violation: `ik branch jump at t`. (A continuous crossing at a legal speed is not refused:
+/// callers ask only when a step broke the speed or acceleration limit.)
+///
+/// # Examples
+/// ```
+/// use copaint::feasibility::{branch_jump, Stage, ViolationKind};
+/// let a = [0.0, -1.5, 1.5, -1.5, 0.2, 0.0];
+/// let mut b = a;
+/// b[4] = -0.2;
+/// let v = branch_jump(Stage::Run, 1.5, &a, &b).unwrap();
+/// assert_eq!((v.kind, v.joint), (ViolationKind::IkBranchJump, Some(4)));
+/// assert!(v.to_string().contains("ik branch jump at t = 1.500 s"));
+/// assert!(branch_jump(Stage::Run, 0.0, &a, &a).is_none());
+/// ```
+pub fn branch_jump(stage: Stage, time_s: f64, prev: &Joints, q: &Joints) -> Option<Violation> {
+    let (a, b) = (branch(prev), branch(q));
+    let joint = if a.0 != b.0 {
+        2
+    } else if a.1 != b.1 {
+        4
+    } else {
+        return None;
+    };
+    Some(Violation {
+        stage,
+        time_s,
+        joint: Some(joint),
+        kind: ViolationKind::IkBranchJump,
+        value: Some(q[joint]),
+        limit: None,
+        note: None,
+    })
+}
+
 /// Checks a flange trajectory sampled every `dt_s`: IK along the path from `seed`, joint
-/// positions, speeds and accelerations within `limits`.
+/// positions, speeds and accelerations within `limits`; a speed or acceleration violation
+/// where the nearest IK solution changes branch is reported as the branch jump.
 pub fn check_poses(
     poses: &[Isometry3<f64>],
     dt_s: f64,
@@ -170,7 +213,18 @@ pub fn check_poses(
     Ok(match check.status {
         kinematics::Feasibility::Feasible => Feasibility::Feasible,
         kinematics::Feasibility::Infeasible(v) => {
-            Feasibility::Infeasible(from_kinematics(Stage::PreCheck, &v))
+            // A speed or acceleration jump where the nearest IK solution changed branch is
+            // the branch jump, not the joint's speed.
+            let prev = check.trajectory.q.last().copied().unwrap_or(*seed);
+            let jump = matches!(
+                v.kind,
+                kinematics::ViolationKind::Velocity | kinematics::ViolationKind::Acceleration
+            )
+            .then(|| poses.get(v.index))
+            .flatten()
+            .and_then(|pose| kinematics::ik_nearest(pose, &prev, limits).ok())
+            .and_then(|q| branch_jump(Stage::PreCheck, v.time_s, &prev, &q));
+            Feasibility::Infeasible(jump.unwrap_or_else(|| from_kinematics(Stage::PreCheck, &v)))
         }
     })
 }
@@ -291,4 +345,37 @@ pub fn from_limit_error(time_s: f64, e: &ur_rtde::Error) -> Option<Violation> {
         limit,
         note: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ur_rtde::kinematics::fk;
+
+    /// A path whose nearest IK solution flips the wrist (q5 through 0 in one step) is
+    /// reported as an IK branch jump, not as the joint speed it implies; the same path
+    /// crossed slowly is feasible.
+    #[test]
+    fn a_branch_jump_is_named_as_such() {
+        let limits = JointLimits::ur5e();
+        let q = |q5: f64| [0.3, -1.6, 1.4, -1.2, q5, 0.4];
+        let seed = q(0.3);
+        // Slow: 2 mrad per 2 ms step (1 rad/s) through the singularity.
+        let slow: Vec<_> = (0..300).map(|k| fk(&q(0.3 - 0.002 * k as f64))).collect();
+        let f = check_poses(&slow, 0.002, &seed, &limits).unwrap();
+        assert!(
+            f.violation()
+                .is_none_or(|v| v.kind != ViolationKind::IkBranchJump),
+            "{f:?}"
+        );
+        // A jump: the wrist flips from +0.3 to −0.3 between two samples.
+        let jump = vec![fk(&q(0.3)), fk(&q(0.3)), fk(&q(-0.3))];
+        let v = check_poses(&jump, 0.002, &seed, &limits).unwrap();
+        let v = v.violation().unwrap();
+        assert_eq!(v.kind, ViolationKind::IkBranchJump, "{v}");
+        assert!(
+            v.to_string().contains("ik branch jump at t = 0.004 s"),
+            "{v}"
+        );
+    }
 }
