@@ -200,6 +200,20 @@ fn raw_connect(s: &SimHandle) -> TcpStream {
     t
 }
 
+/// A raw connection that has asked for protocol `version`, and the reply.
+fn raw_hello(s: &SimHandle, version: u16) -> (TcpStream, FrameBuffer, Reply) {
+    let mut t = raw_connect(s);
+    let mut fb = FrameBuffer::default();
+    t.write_all(
+        &Request::RequestProtocolVersion(version)
+            .to_bytes(Version::V1)
+            .unwrap(),
+    )
+    .unwrap();
+    let r = read_reply(&mut t, &mut fb, Version::V1);
+    (t, fb, r)
+}
+
 fn read_reply(t: &mut TcpStream, fb: &mut FrameBuffer, v: Version) -> Reply {
     let mut buf = [0u8; 4096];
     loop {
@@ -215,18 +229,8 @@ fn read_reply(t: &mut TcpStream, fb: &mut FrameBuffer, v: Version) -> Reply {
 #[test]
 fn protocol_v1_data_packages_have_no_recipe_id() {
     let s = sim(false);
-    let mut t = raw_connect(&s);
-    let mut fb = FrameBuffer::default();
-    t.write_all(
-        &Request::RequestProtocolVersion(1)
-            .to_bytes(Version::V1)
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(
-        read_reply(&mut t, &mut fb, Version::V1),
-        Reply::ProtocolVersion { accepted: true }
-    );
+    let (mut t, mut fb, r) = raw_hello(&s, 1);
+    assert_eq!(r, Reply::ProtocolVersion { accepted: true });
     let o = Request::SetupOutputs {
         frequency_hz: None,
         names: vec!["timestamp".into()],
@@ -253,18 +257,8 @@ fn protocol_v1_data_packages_have_no_recipe_id() {
         other => panic!("{other:?}"),
     }
     // Version 3 is refused.
-    let mut t2 = raw_connect(&s);
-    let mut fb2 = FrameBuffer::default();
-    t2.write_all(
-        &Request::RequestProtocolVersion(3)
-            .to_bytes(Version::V1)
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(
-        read_reply(&mut t2, &mut fb2, Version::V1),
-        Reply::ProtocolVersion { accepted: false }
-    );
+    let (_t2, _fb2, r) = raw_hello(&s, 3);
+    assert_eq!(r, Reply::ProtocolVersion { accepted: false });
 }
 
 /// Garbage, truncated, oversized and unknown-type packages: a text message, the simulator
@@ -277,18 +271,7 @@ fn malformed_packages_get_text_errors_and_others_keep_streaming() {
     good.start().unwrap();
     let t_before = good.receive().unwrap().f64("timestamp").unwrap();
 
-    let mut t = raw_connect(&s);
-    let mut fb = FrameBuffer::default();
-    t.write_all(
-        &Request::RequestProtocolVersion(2)
-            .to_bytes(Version::V1)
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(
-        read_reply(&mut t, &mut fb, Version::V2),
-        Reply::ProtocolVersion { accepted: true }
-    );
+    let (mut t, mut fb) = raw_v2(&s);
     // Unknown type.
     t.write_all(&[0, 4, b'Z', 1]).unwrap();
     let is_error_text = |r: &Reply, needle: &str| matches!(r, Reply::TextMessage(m) if m.level == MessageLevel::Error && m.message.contains(needle));
@@ -304,6 +287,14 @@ fn malformed_packages_get_text_errors_and_others_keep_streaming() {
     let n = big.len() as u16;
     big[..2].copy_from_slice(&n.to_be_bytes());
     t.write_all(&big).unwrap();
+    // A setup always gets its reply (a failure), then the text says why.
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::SetupInputs {
+            recipe_id: 0,
+            types: vec![SetupType::NotFound]
+        }
+    );
     let r = read_reply(&mut t, &mut fb, Version::V2);
     assert!(is_error_text(&r, "exceeds"), "{r:?}");
     // Data for an unknown input recipe: a warning.
@@ -386,9 +377,9 @@ fn stalled_control_loop_triggers_the_watchdog_stop() {
     assert!(
         matches!(
             err,
-            Some(Error::ProgramNotRunning {
+            Some(Error::Stopped {
                 runtime_state: 1,
-                ..
+                cause: ur_rtde::control::StopCause::Stopped,
             })
         ),
         "{err:?}"
@@ -472,7 +463,12 @@ fn client_rejects_garbage_from_a_server() {
 
 #[test]
 fn dashboard_commands_and_program_state() {
-    let s = sim(false);
+    let s = Simulator::start(SimConfig {
+        power_on_delay: Duration::from_millis(50),
+        brake_release_delay: Duration::from_millis(50),
+        ..SimConfig::ephemeral()
+    })
+    .unwrap();
     let mut d = DashboardClient::connect(
         "127.0.0.1",
         s.dashboard_addr().port(),
@@ -484,9 +480,20 @@ fn dashboard_commands_and_program_state() {
     d.power_off().unwrap();
     assert_eq!(d.robot_mode().unwrap(), RobotMode::PowerOff);
     d.power_on().unwrap();
-    assert_eq!(d.robot_mode().unwrap(), RobotMode::Idle);
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::PowerOn);
+    let wait_for = |d: &mut DashboardClient, m: RobotMode| {
+        for _ in 0..200 {
+            if d.robot_mode().unwrap() == m {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!("never {m:?}");
+    };
+    wait_for(&mut d, RobotMode::Idle);
     d.brake_release().unwrap();
-    assert_eq!(d.robot_mode().unwrap(), RobotMode::Running);
+    assert_eq!(d.robot_mode().unwrap(), RobotMode::Idle, "releasing");
+    wait_for(&mut d, RobotMode::Running);
     assert!(
         matches!(d.play(), Err(Error::Dashboard { .. })),
         "nothing loaded"
@@ -596,12 +603,26 @@ fn received_targets_are_logged_and_checked_against_the_limits() {
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
     // Our control connection owns these inputs: IN_USE until it is gone.
     assert!(matches!(raw.setup_inputs(&names), Err(Error::InUse { .. })));
+    // Dropping the control connection ends the program with its exit command.
     drop(ctl);
     let mut raw = client(&s);
+    ur_rtde::control::upload(
+        "127.0.0.1",
+        s.script_addr().port(),
+        &ur_rtde::control::script::program(10.0),
+        ClientConfig::default(),
+    )
+    .unwrap();
     let inputs = raw.setup_inputs(&names).unwrap();
     raw.setup_outputs(&["timestamp"], 500.0).unwrap();
     raw.start().unwrap();
-    // The program was left running when `ctl` dropped; feed it one raw servo command.
+    for _ in 0..100 {
+        if s.snapshot().runtime_state == 2 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(s.counters().programs_started, 2);
     let mut v = vec![Value::Int32(CMD_SERVOJ)];
     v.extend(jump.iter().map(|x| Value::Double(*x)));
     v.push(Value::Double(0.002));
@@ -627,5 +648,222 @@ fn received_targets_are_logged_and_checked_against_the_limits() {
             assert!((v.value - 500.0).abs() < 1e-6, "{v}");
         }
         other => panic!("{other:?}"),
+    }
+    // The simulated controller refused it too: a protective stop, the program stopped.
+    let snap = s.snapshot();
+    assert_eq!((snap.safety_mode, snap.runtime_state), (3, 1));
+    assert_eq!(s.counters().protective_stops, 1);
+    assert!(
+        s.log()
+            .iter()
+            .any(|l| l.starts_with("protective stop: servoj target: joint 3 speed")),
+        "{:?}",
+        s.log()
+    );
+}
+
+/// A hostile dashboard server: an endless line is refused at `MAX_REPLY_LINE` bytes, and a
+/// line trickling in at one byte per 50 ms times out after the client's timeout instead of
+/// hanging.
+#[test]
+fn dashboard_replies_are_bounded_in_length_and_time() {
+    use std::net::TcpListener;
+    use ur_rtde::dashboard::MAX_REPLY_LINE;
+    let serve = |trickle: bool| {
+        let l = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = l.local_addr().unwrap().port();
+        std::thread::spawn(move || {
+            let (mut s, _) = l.accept().unwrap();
+            let _ = s.write_all(b"Connected: Universal Robots Dashboard Server\n");
+            let mut cmd = [0u8; 64];
+            let _ = s.read(&mut cmd);
+            if trickle {
+                for _ in 0..100 {
+                    if s.write_all(b"R").is_err() {
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            } else {
+                let chunk = vec![b'x'; 65536];
+                for _ in 0..64 {
+                    if s.write_all(&chunk).is_err() {
+                        return;
+                    }
+                }
+            }
+        });
+        port
+    };
+    let port = serve(false);
+    let mut d = DashboardClient::connect("127.0.0.1", port, Duration::from_secs(2)).unwrap();
+    match d.command("robotmode") {
+        Err(Error::Dashboard { reply, .. }) => {
+            assert!(reply.contains(&MAX_REPLY_LINE.to_string()), "{reply}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let port = serve(true);
+    let mut d = DashboardClient::connect("127.0.0.1", port, Duration::from_millis(400)).unwrap();
+    // A timeout (the whole line within 400 ms), not the server's close after 5 s of bytes.
+    assert!(matches!(d.command("robotmode"), Err(Error::Timeout { .. })));
+}
+
+/// A server that floods text messages: the client keeps the newest `MAX_TEXT_MESSAGES` and
+/// counts the rest, so its memory stays bounded however long nobody drains them.
+#[test]
+fn text_messages_are_kept_in_a_bounded_ring() {
+    use ur_rtde::client::MAX_TEXT_MESSAGES;
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = l.local_addr().unwrap().port();
+    let flood = 3 * MAX_TEXT_MESSAGES;
+    let h = std::thread::spawn(move || {
+        let (mut s, _) = l.accept().unwrap();
+        let mut buf = [0u8; 64];
+        let _ = s.read(&mut buf); // V
+        let v = Reply::ProtocolVersion { accepted: true };
+        s.write_all(&v.to_bytes(Version::V2).unwrap()).unwrap();
+        let _ = s.read(&mut buf); // v
+        for i in 0..flood {
+            let m = Reply::TextMessage(TextMessage {
+                level: MessageLevel::Info,
+                message: format!("message {i}"),
+                source: "flood".into(),
+            });
+            s.write_all(&m.to_bytes(Version::V2).unwrap()).unwrap();
+        }
+        let cv = Reply::UrcontrolVersion(ControllerVersion {
+            major: 5,
+            minor: 21,
+            bugfix: 0,
+            build: 1,
+        });
+        s.write_all(&cv.to_bytes(Version::V2).unwrap()).unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+    });
+    let mut c = RtdeClient::connect("127.0.0.1", port, ClientConfig::default()).unwrap();
+    let kept = c.take_messages();
+    assert_eq!(kept.len(), MAX_TEXT_MESSAGES);
+    assert_eq!(c.dropped_messages(), (flood - MAX_TEXT_MESSAGES) as u64);
+    assert_eq!(
+        kept.last().unwrap().message,
+        format!("message {}", flood - 1)
+    );
+    assert!(c.take_messages().is_empty());
+    h.join().unwrap();
+}
+
+/// The simulator's controller log is a ring: a client that sends 2000 text messages leaves
+/// the newest `MAX_LOG_LINES`, the rest counted.
+#[test]
+fn the_simulator_log_is_bounded() {
+    use ur_rtde::sim::MAX_LOG_LINES;
+    let s = sim(false);
+    let mut c = client(&s);
+    for i in 0..2000 {
+        c.send_text(TextMessage {
+            level: MessageLevel::Info,
+            message: format!("note {i}"),
+            source: "test".into(),
+        })
+        .unwrap();
+    }
+    // The connection handles packages in order: this reply comes after all 2000.
+    c.setup_outputs(&["timestamp"], 500.0).unwrap();
+    let log = s.log();
+    assert_eq!(log.len(), MAX_LOG_LINES);
+    assert_eq!(log.last().unwrap(), "client message [test]: note 1999");
+    assert_eq!(s.counters().log_dropped, (2000 - MAX_LOG_LINES) as u64);
+}
+
+fn raw_v2(s: &SimHandle) -> (TcpStream, FrameBuffer) {
+    let (t, fb, r) = raw_hello(s, 2);
+    assert_eq!(r, Reply::ProtocolVersion { accepted: true });
+    (t, fb)
+}
+
+/// Setup edges: a frequency outside (0, 500] is refused (recipe id 0 and a warning), not
+/// clamped; names are taken as sent, so one with whitespace is NOT_FOUND; our client reports a
+/// recipe id 0 as a refusal.
+#[test]
+fn bad_frequencies_and_names_with_whitespace_are_refused() {
+    let s = sim(false);
+    let (mut t, mut fb) = raw_v2(&s);
+    for f in [1000.0, 0.0, -5.0, f64::NAN] {
+        let o = Request::SetupOutputs {
+            frequency_hz: Some(f),
+            names: vec!["timestamp".into()],
+        };
+        t.write_all(&o.to_bytes(Version::V2).unwrap()).unwrap();
+        match read_reply(&mut t, &mut fb, Version::V2) {
+            Reply::SetupOutputs {
+                recipe_id: Some(0), ..
+            } => {}
+            other => panic!("{f}: {other:?}"),
+        }
+        match read_reply(&mut t, &mut fb, Version::V2) {
+            Reply::TextMessage(m) => assert!(m.message.contains("setup refused"), "{m:?}"),
+            other => panic!("{other:?}"),
+        }
+    }
+    // Our encoder refuses such a name; written by hand, the simulator answers NOT_FOUND.
+    let mut payload = 500.0f64.to_be_bytes().to_vec();
+    payload.extend_from_slice(b"timestamp, actual_q");
+    let mut frame = ((payload.len() + 3) as u16).to_be_bytes().to_vec();
+    frame.push(b'O');
+    frame.extend_from_slice(&payload);
+    t.write_all(&frame).unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::SetupOutputs {
+            recipe_id: Some(0),
+            types: vec![SetupType::Type(FieldType::Double), SetupType::NotFound]
+        }
+    );
+    let mut c = client(&s);
+    assert!(matches!(
+        c.setup_outputs(&["timestamp", "actual_q "], 500.0),
+        Err(Error::Protocol(ProtocolError::InvalidName { .. }))
+    ));
+}
+
+/// Inputs sent before `S` (or after `P`) are ignored with a warning: the registers keep
+/// their value.
+#[test]
+fn inputs_while_not_started_are_ignored() {
+    let s = sim(false);
+    let (mut t, mut fb) = raw_v2(&s);
+    let i = Request::SetupInputs {
+        names: vec!["input_int_register_40".into()],
+    };
+    t.write_all(&i.to_bytes(Version::V2).unwrap()).unwrap();
+    let Reply::SetupInputs { recipe_id, .. } = read_reply(&mut t, &mut fb, Version::V2) else {
+        panic!("no input setup reply")
+    };
+    assert_eq!(recipe_id, 1);
+    let u = Request::DataPackage {
+        recipe_id: 1,
+        payload: 7i32.to_be_bytes().to_vec(),
+    };
+    t.write_all(&u.to_bytes(Version::V2).unwrap()).unwrap();
+    match read_reply(&mut t, &mut fb, Version::V2) {
+        Reply::TextMessage(m) => assert!(m.message.contains("not started"), "{m:?}"),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(s.snapshot().in_int[40], 0);
+    t.write_all(&Request::Start.to_bytes(Version::V2).unwrap())
+        .unwrap();
+    assert_eq!(
+        read_reply(&mut t, &mut fb, Version::V2),
+        Reply::Start { accepted: true }
+    );
+    t.write_all(&u.to_bytes(Version::V2).unwrap()).unwrap();
+    let t0 = std::time::Instant::now();
+    while s.snapshot().in_int[40] != 7 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "applied once started"
+        );
+        std::thread::sleep(Duration::from_millis(5));
     }
 }

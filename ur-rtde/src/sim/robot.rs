@@ -10,6 +10,12 @@ use crate::kinematics::{
 };
 use crate::protocol::{FieldType, Register, Value};
 use std::collections::VecDeque;
+use std::time::Instant;
+
+use super::modes::{joint, safety, ModeConfig, Modes};
+
+/// Controller log lines the simulator keeps ([`super::SimHandle::log`]; a ring).
+pub const MAX_LOG_LINES: usize = 1024;
 
 /// One controller cycle (500 Hz).
 pub const DT_S: f64 = 0.002;
@@ -28,6 +34,8 @@ pub mod runtime {
 pub mod mode {
     /// POWER_OFF.
     pub const POWER_OFF: i32 = 3;
+    /// POWER_ON (powering on).
+    pub const POWER_ON: i32 = 4;
     /// IDLE (powered, brakes on).
     pub const IDLE: i32 = 5;
     /// RUNNING.
@@ -61,6 +69,18 @@ pub(crate) enum Motion {
     /// Decelerate to rest with `a`.
     Stop {
         a: f64,
+    },
+    /// `movel`: the TCP on the straight line from `from` to `to` (rotation slerped along),
+    /// a trapezoidal profile on the path with speed `v` and acceleration `a` (m/s, m/s²; rad/s
+    /// and rad/s² for a pure rotation); `s` and `sd` are the path position and speed.
+    MoveL {
+        from: nalgebra::Isometry3<f64>,
+        to: nalgebra::Isometry3<f64>,
+        length: f64,
+        v: f64,
+        a: f64,
+        s: f64,
+        sd: f64,
     },
 }
 
@@ -116,6 +136,8 @@ pub struct Snapshot {
     pub robot_mode: i32,
     /// safety_mode.
     pub safety_mode: i32,
+    /// joint_mode (the same for every joint).
+    pub joint_mode: i32,
     /// runtime_state.
     pub runtime_state: u32,
     /// Input int registers.
@@ -163,6 +185,7 @@ pub(crate) enum Source {
     Elbow,
     RobotMode,
     SafetyMode,
+    JointMode,
     RuntimeState,
     RobotStatusBits,
     SafetyStatusBits,
@@ -222,7 +245,7 @@ impl Source {
             "output_bit_registers0_to_31" => OutBits(0),
             "output_bit_registers32_to_63" => OutBits(32),
             "tool_mode" => ToolOut,
-            "joint_mode" => Const(Value::Vector6Int32([253; 6])),
+            "joint_mode" => JointMode,
             "joint_temperatures" => Const(Value::Vector6d([32.5; 6])),
             "actual_joint_voltage" => Const(Value::Vector6d([47.8; 6])),
             "actual_main_voltage" => Const(Value::Double(48.1)),
@@ -252,13 +275,14 @@ impl Source {
             Elbow => Value::Vector3d(s.elbow),
             RobotMode => Value::Int32(s.robot_mode),
             SafetyMode => Value::Int32(s.safety_mode),
+            JointMode => Value::Vector6Int32([s.joint_mode; 6]),
             RuntimeState => Value::Uint32(s.runtime_state),
             RobotStatusBits => {
-                let power = u32::from(s.robot_mode >= mode::IDLE);
+                let power = u32::from(s.robot_mode >= mode::POWER_ON);
                 let running = u32::from(s.runtime_state == runtime::PLAYING);
                 Value::Uint32(power | (running << 1))
             }
-            SafetyStatusBits => Value::Uint32(u32::from(s.safety_mode == 1)),
+            SafetyStatusBits => Value::Uint32(Robot::safety_status_bits(s.safety_mode)),
             ControlStep => Value::Uint64(s.tick),
             SpeedFraction => Value::Double(s.speed_fraction),
             DigitalOut => Value::Uint64(u64::from(s.digital_out) | (u64::from(s.config_out) << 8)),
@@ -425,6 +449,12 @@ pub struct SimCounters {
     pub skipped_cycles: u64,
     /// Received commands dropped from the front of the full target log.
     pub targets_dropped: u64,
+    /// Protective stops.
+    pub protective_stops: u64,
+    /// Controller log lines dropped from the front of the full log.
+    pub log_dropped: u64,
+    /// Programs refused (robot not RUNNING, safety not NORMAL, local control).
+    pub programs_refused: u64,
 }
 
 pub(crate) struct Robot {
@@ -436,12 +466,26 @@ pub(crate) struct Robot {
     pub owners: HashMap<String, u64>,
     pub counters: SimCounters,
     pub loaded: Option<String>,
-    pub messages: Vec<String>,
+    pub messages: VecDeque<String>,
     /// Every motion command the program read (bounded; oldest dropped).
     pub targets: VecDeque<ReceivedTarget>,
     pub target_log_capacity: usize,
     /// An input package arrived since the last cycle.
     pub fresh_input: bool,
+    /// Input packages since the last cycle (several when a real-time client's packages
+    /// bunch up between two cycles).
+    pub inputs_since_tick: u32,
+    /// The clock advances one cycle per input (lockstep): delivery is exact, so the
+    /// controller's servo check includes the acceleration; in real time it checks position
+    /// and speed only, since delivery jitter would fake accelerations a controller smooths.
+    pub exact_delivery: bool,
+    /// Power, brakes, remote control, safety.
+    pub modes: Modes,
+    /// The active TCP offset from the flange (`set_tcp`; the identity by default).
+    pub tcp: Option<nalgebra::Isometry3<f64>>,
+    /// The servo stream the controller checks (position, speed, acceleration), and the cycle
+    /// of its last target.
+    pub servo_check: Option<(TargetMonitor, u64)>,
 }
 
 fn sign(x: f64) -> f64 {
@@ -464,7 +508,17 @@ fn approach_speed(e: f64, a: f64, vcap: f64, t_s: f64) -> f64 {
 }
 
 impl Robot {
-    pub fn new(q: Joints, limits: JointLimits, target_log_capacity: usize) -> Robot {
+    pub fn new(
+        q: Joints,
+        limits: JointLimits,
+        target_log_capacity: usize,
+        modes: ModeConfig,
+    ) -> Robot {
+        let (robot_mode, joint_mode) = if modes.ready {
+            (mode::RUNNING, joint::RUNNING)
+        } else {
+            (mode::POWER_OFF, joint::POWER_OFF)
+        };
         let mut r = Robot {
             s: Snapshot {
                 tick: 0,
@@ -475,8 +529,9 @@ impl Robot {
                 tcp_pose: [0.0; 6],
                 tcp_speed: [0.0; 6],
                 elbow: [0.0; 3],
-                robot_mode: mode::RUNNING,
-                safety_mode: 1,
+                robot_mode,
+                safety_mode: safety::NORMAL,
+                joint_mode,
                 runtime_state: runtime::STOPPED,
                 in_int: [0; 48],
                 in_double: [0.0; 48],
@@ -497,10 +552,15 @@ impl Robot {
             owners: HashMap::new(),
             counters: SimCounters::default(),
             loaded: None,
-            messages: Vec::new(),
+            messages: VecDeque::new(),
             targets: VecDeque::new(),
             target_log_capacity,
             fresh_input: false,
+            inputs_since_tick: 0,
+            exact_delivery: false,
+            modes: Modes::new(modes),
+            servo_check: None,
+            tcp: None,
         };
         r.update_cartesian(0.0);
         r
@@ -508,7 +568,7 @@ impl Robot {
 
     fn update_cartesian(&mut self, dt: f64) {
         let frames = fk_frames(&self.s.q);
-        let pose = pose_to_vector(&fk(&self.s.q));
+        let pose = pose_to_vector(&self.tcp_of(&self.s.q));
         if dt > 0.0 {
             for i in 0..3 {
                 self.s.tcp_speed[i] = (pose[i] - self.s.tcp_pose[i]) / dt;
@@ -521,6 +581,92 @@ impl Robot {
         self.s.tcp_pose = pose;
         let e = frames[2];
         self.s.elbow = [e[(0, 3)], e[(1, 3)], e[(2, 3)]];
+    }
+
+    /// The TCP pose of joints `q` with the active TCP offset.
+    fn tcp_of(&self, q: &Joints) -> nalgebra::Isometry3<f64> {
+        match &self.tcp {
+            Some(t) => fk(q) * t,
+            None => fk(q),
+        }
+    }
+
+    /// `get_inverse_kin(pose, qnear)` with the active TCP: the flange pose is
+    /// `pose · tcp⁻¹`; the solution within the limits nearest to `qnear`.
+    fn inverse_kin(&self, pose: &[f64; 6], qnear: &Joints) -> Option<Joints> {
+        let target = vector_to_pose(pose);
+        let flange = match &self.tcp {
+            Some(t) => target * t.inverse(),
+            None => target,
+        };
+        ik_nearest(&flange, qnear, &self.limits).ok()
+    }
+
+    fn write_out_doubles(&mut self, off: usize, v: &[f64; 6]) {
+        self.s.out_double[off..off + 6].copy_from_slice(v);
+    }
+
+    /// Adds a line to the controller log.
+    /// The newest [`MAX_LOG_LINES`] are kept; older ones are counted in
+    /// [`SimCounters::log_dropped`].
+    pub fn log(&mut self, line: String) {
+        if self.messages.len() >= MAX_LOG_LINES {
+            self.messages.pop_front();
+            self.counters.log_dropped += 1;
+        }
+        self.messages.push_back(line);
+    }
+
+    /// The controller's own check of a servo target: position, and the speed and acceleration
+    /// it implies after the previous one (over the longer of its `t` and the cycles since);
+    /// a violation is a protective stop. `true` when the target may be executed.
+    fn servo_allowed(&mut self, q: &Joints, t_s: f64, now: Instant) -> bool {
+        let tick = self.s.tick;
+        let t_s = finite_or(t_s, DT_S);
+        // The time the target's motion is spread over: its own t for each package read, or
+        // the cycles since the last target, whichever is longer.
+        let packages = f64::from(self.inputs_since_tick.max(1));
+        let (mut monitor, dt) = match self.servo_check.take() {
+            Some((m, last)) => {
+                let elapsed = tick.saturating_sub(last).max(1) as f64 * DT_S;
+                (m, elapsed.max(packages * t_s))
+            }
+            None => (
+                TargetMonitor::following(self.limits, self.s.q, self.s.qd),
+                packages * t_s,
+            ),
+        };
+        if !self.exact_delivery {
+            let mut speed_only = self.limits;
+            speed_only.acc_max = [f64::INFINITY; 6];
+            monitor = monitor.with_limits(speed_only);
+        }
+        match monitor.push(q, dt) {
+            Ok(Feasibility::Feasible) => {
+                self.servo_check = Some((monitor, tick));
+                true
+            }
+            Ok(Feasibility::Infeasible(v)) => {
+                self.protective_stop(now, format!("servoj target: {v}"));
+                false
+            }
+            Err(e) => {
+                self.protective_stop(now, format!("servoj target: {e}"));
+                false
+            }
+        }
+    }
+
+    /// The controller's check of a speedj command: joint speeds within the limits.
+    fn speed_allowed(&mut self, qd: &Joints, now: Instant) -> bool {
+        self.servo_check = None;
+        match self.limits.check_velocity("speedj", qd) {
+            Ok(()) => true,
+            Err(e) => {
+                self.protective_stop(now, e.to_string());
+                false
+            }
+        }
     }
 
     /// Logs a command the program read.
@@ -583,6 +729,7 @@ impl Robot {
     pub fn start_program(&mut self, program: Program) {
         self.stop_motion(self.limits.acc_max[0]);
         self.watchdog = None;
+        self.servo_check = None;
         self.counters.programs_started += 1;
         match &program {
             Program::UrRtde { offset, .. } => self.s.out_int[*offset] = 1,
@@ -658,11 +805,21 @@ impl Robot {
     }
 
     /// One cycle: program step, watchdog, motion, bookkeeping.
-    pub fn tick(&mut self) {
-        self.program_step();
+    pub fn tick(&mut self, now: Instant) {
+        self.advance_modes(now);
+        self.program_step(now);
         self.fresh_input = false;
+        self.inputs_since_tick = 0;
         self.watchdog_step();
-        self.integrate();
+        if self.brakes_engaged() {
+            self.motion = Motion::Idle;
+            self.s.qd = [0.0; 6];
+            self.s.qdd = [0.0; 6];
+            self.s.target_q = self.s.q;
+            self.update_cartesian(DT_S);
+        } else {
+            self.integrate(now);
+        }
         self.program_done_step();
         self.s.tick += 1;
     }
@@ -675,7 +832,7 @@ impl Robot {
         let period_ticks = (1.0 / (w.min_hz * DT_S)).ceil() as u64;
         if self.s.tick.saturating_sub(w.armed_tick) > period_ticks {
             self.counters.watchdog_trips += 1;
-            self.messages.push(format!(
+            self.log(format!(
                 "RTDE input watchdog: {:?} not updated at {} Hz",
                 w.register, w.min_hz
             ));
@@ -689,19 +846,19 @@ impl Robot {
         }
     }
 
-    fn program_step(&mut self) {
+    fn program_step(&mut self, now: Instant) {
         match self.program.clone() {
             Program::UrRtde {
                 offset,
                 executing,
                 waiting_done,
-            } => self.ur_rtde_step(offset, executing, waiting_done),
-            Program::Copaint => self.copaint_step(),
+            } => self.ur_rtde_step(offset, executing, waiting_done, now),
+            Program::Copaint => self.copaint_step(now),
             Program::None | Program::Loaded => {}
         }
     }
 
-    fn copaint_step(&mut self) {
+    fn copaint_step(&mut self, now: Instant) {
         use ours::*;
         let cmd = self.s.in_int[REG_CMD];
         let a = self.s.in_double[REG_ACC];
@@ -717,15 +874,24 @@ impl Robot {
                 _ => {}
             }
         }
+        if self.fresh_input && cmd != CMD_SERVOJ {
+            self.servo_check = None;
+        }
         match cmd {
             CMD_SERVOJ => {
-                if let Some(target) = self.safe_target(self.q_regs(REG_Q)) {
-                    let t_s = self.s.in_double[REG_TIME];
+                let (target, t_s) = (self.q_regs(REG_Q), self.s.in_double[REG_TIME]);
+                if self.fresh_input && !self.servo_allowed(&target, t_s, now) {
+                    return;
+                }
+                if let Some(target) = self.safe_target(target) {
                     self.servo_to(target, t_s);
                 }
             }
             CMD_SPEEDJ => {
                 let qd = self.q_regs(REG_Q);
+                if self.fresh_input && !self.speed_allowed(&qd, now) {
+                    return;
+                }
                 if qd.iter().all(|x| x.is_finite()) {
                     self.motion = Motion::Speed {
                         qd,
@@ -747,7 +913,7 @@ impl Robot {
         self.s.out_int[REG_STATUS] = 1;
     }
 
-    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool) {
+    fn ur_rtde_step(&mut self, off: usize, executing: bool, waiting: bool, now: Instant) {
         const RT: [i32; 16] = [24, 11, 9, 10, 6, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71];
         let cmd = self.s.in_int[off];
         let d = |r: &Robot, i: usize| r.s.in_double[off + i];
@@ -766,6 +932,19 @@ impl Robot {
                         a: d(self, 6),
                     }),
                     _ => {}
+                }
+            }
+            if self.fresh_input && cmd != 11 {
+                self.servo_check = None;
+            }
+            if self.fresh_input {
+                let allowed = match cmd {
+                    11 => self.servo_allowed(&q6(self), d(self, 8), now),
+                    9 => self.speed_allowed(&q6(self), now),
+                    _ => true,
+                };
+                if !allowed {
+                    return;
                 }
             }
             match cmd {
@@ -823,11 +1002,31 @@ impl Robot {
                         blocking = !asynchronous;
                     }
                 }
-                2 | 3 => {
-                    // moveJ_IK, moveL: joint-space move to the IK solution nearest the current q
-                    // (moveL's straight tool line is not emulated).
-                    let pose = vector_to_pose(&q6(self));
-                    if let Ok(goal) = ik_nearest(&pose, &self.s.q, &self.limits) {
+                3 => {
+                    // moveL: the tool on a straight line (checked by IK before it starts).
+                    let target = q6(self);
+                    if self.inverse_kin(&target, &self.s.q).is_some() {
+                        let from = self.tcp_of(&self.s.q);
+                        let to = vector_to_pose(&target);
+                        let dist = (to.translation.vector - from.translation.vector).norm();
+                        let angle = (to.rotation * from.rotation.inverse()).angle();
+                        self.motion = Motion::MoveL {
+                            from,
+                            to,
+                            length: if dist > 1e-9 { dist } else { angle },
+                            v: finite_or(d(self, 6), 0.25),
+                            a: finite_or(d(self, 7), 1.2),
+                            s: 0.0,
+                            sd: 0.0,
+                        };
+                        blocking = !asynchronous;
+                    } else {
+                        self.log(format!("movel: target {target:?} unreachable"));
+                    }
+                }
+                2 => {
+                    // moveJ_IK: joint-space move to the IK solution nearest the current q.
+                    if let Some(goal) = self.inverse_kin(&q6(self), &self.s.q) {
                         self.motion = Motion::MoveJ {
                             goal,
                             v: finite_or(d(self, 6), 1.05),
@@ -853,6 +1052,49 @@ impl Robot {
                             armed_tick: self.s.tick,
                         });
                     }
+                }
+                29 => {
+                    // setTcp: the pose of the TCP in the flange frame.
+                    let p = q6(self);
+                    if p.iter().all(|x| x.is_finite()) {
+                        let t = vector_to_pose(&p);
+                        self.tcp = (p != [0.0; 6]).then_some(t);
+                    }
+                }
+                30 | 46 => {
+                    // getInverseKinematics(x, qnear) / (x): joint solution in out 0..5.
+                    let pose = q6(self);
+                    let qnear = if cmd == 30 {
+                        std::array::from_fn(|j| d(self, 6 + j))
+                    } else {
+                        self.s.q
+                    };
+                    let qnear = if qnear.iter().all(|x| x.is_finite()) {
+                        qnear
+                    } else {
+                        self.s.q
+                    };
+                    match self.inverse_kin(&pose, &qnear) {
+                        Some(q) => self.write_out_doubles(off, &q),
+                        None => self.log(format!("get_inverse_kin: no solution for {pose:?}")),
+                    }
+                }
+                43 | 44 => {
+                    // getForwardKinematics() / (q, tcp_offset): the pose in out 0..5.
+                    let pose = if cmd == 44 {
+                        let q = q6(self);
+                        let tcp: [f64; 6] = std::array::from_fn(|j| d(self, 6 + j));
+                        fk(&q) * vector_to_pose(&tcp)
+                    } else {
+                        self.tcp_of(&self.s.q)
+                    };
+                    let v = pose_to_vector(&pose);
+                    self.write_out_doubles(off, &v);
+                }
+                31 => {
+                    // triggerProtectiveStop: the script's protective_stop().
+                    self.protective_stop(now, "protective_stop() called by the program".into());
+                    return;
                 }
                 255 => {
                     self.stop_program();
@@ -892,7 +1134,75 @@ impl Robot {
         }
     }
 
-    fn integrate(&mut self) {
+    /// One cycle of a `movel`: the next path point, its IK nearest to the current joints;
+    /// a joint speed beyond the limits (a singularity on the line) is a protective stop.
+    fn step_movel(&mut self, now: Instant) {
+        let Motion::MoveL {
+            from,
+            to,
+            length,
+            v,
+            a,
+            s,
+            sd,
+        } = self.motion
+        else {
+            return;
+        };
+        let remaining = (length - s).max(0.0);
+        let sd_new = (sd + a * DT_S)
+            .min(v)
+            .min((2.0 * a * remaining).sqrt())
+            .max(0.0);
+        let mut s_new = (s + sd_new * DT_S).min(length);
+        if remaining <= sd_new * DT_S || remaining < 1e-12 {
+            s_new = length;
+        }
+        let u = if length > 0.0 { s_new / length } else { 1.0 };
+        let translation = from.translation.vector.lerp(&to.translation.vector, u);
+        let rotation = from
+            .rotation
+            .try_slerp(&to.rotation, u, 1e-12)
+            .unwrap_or(to.rotation);
+        let pose = nalgebra::Isometry3::from_parts(translation.into(), rotation);
+        let Some(q) = self.inverse_kin(&pose_to_vector(&pose), &self.s.q) else {
+            self.protective_stop(now, "movel: a point of the line is unreachable".into());
+            return;
+        };
+        let qd: Joints = std::array::from_fn(|j| (q[j] - self.s.q[j]) / DT_S);
+        if let Some(j) = (0..6).find(|&j| qd[j].abs() > self.limits.vel_max[j]) {
+            self.protective_stop(
+                now,
+                format!("movel: joint {j} speed {:.3} rad/s beyond its limit", qd[j]),
+            );
+            return;
+        }
+        self.s.qdd = std::array::from_fn(|j| (qd[j] - self.s.qd[j]) / DT_S);
+        self.s.qd = qd;
+        self.s.q = q;
+        self.s.target_q = q;
+        self.motion = if s_new >= length {
+            self.s.qd = [0.0; 6];
+            Motion::Idle
+        } else {
+            Motion::MoveL {
+                from,
+                to,
+                length,
+                v,
+                a,
+                s: s_new,
+                sd: sd_new,
+            }
+        };
+        self.update_cartesian(DT_S);
+    }
+
+    fn integrate(&mut self, now: Instant) {
+        if matches!(self.motion, Motion::MoveL { .. }) {
+            self.step_movel(now);
+            return;
+        }
         let vmax = self.limits.vel_max;
         let amax = self.limits.acc_max;
         let old_qd = self.s.qd;
@@ -900,7 +1210,8 @@ impl Robot {
         let mut acc = amax;
         let mut goal: Option<Joints> = None;
         match self.motion {
-            Motion::Idle => {}
+            // Handled by `step_movel` before this match.
+            Motion::Idle | Motion::MoveL { .. } => {}
             Motion::Servo {
                 target,
                 t_s,
@@ -954,6 +1265,10 @@ impl Robot {
             if q < self.limits.pos_min[j] || q > self.limits.pos_max[j] {
                 q = q.clamp(self.limits.pos_min[j], self.limits.pos_max[j]);
                 v = 0.0;
+                self.protective_stop(
+                    now,
+                    format!("joint {j} reached its position limit {q:.4} rad"),
+                );
             }
             self.s.qdd[j] = (v - old_qd[j]) / DT_S;
             self.s.qd[j] = v;
