@@ -672,3 +672,46 @@ pub fn status(
         fmt6(&pose)
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::operator::{CostWeights, Participant, Scene, VirtualHand};
+
+    /// A run stopped at a limit leaves the arm wherever it stopped; the next run's check and
+    /// start do not depend on that: the same start configuration, and a feasible θ runs to
+    /// its end (the demo's P1: θ_1 is stopped, θ_2 completes).
+    #[test]
+    fn a_stopped_run_does_not_move_the_next_runs_start() {
+        let model = crate::model::demo_model().unwrap();
+        let cfg = CellConfig {
+            feed_while_checking: false,
+            ..CellConfig::default()
+        };
+        let mut cell = Cell::simulated(model, true, cfg).unwrap();
+        let start = cell.start_q();
+        let p1 = Participant::defaults(1).remove(0);
+        let mut hand = VirtualHand::new(p1, Scene::default(), CostWeights::default());
+        let th1 = crate::theta::from_slice(&[
+            0.03889908816358606,
+            0.5938943715748971,
+            1.4826327617900337,
+        ])
+        .unwrap();
+        let th2 =
+            crate::theta::from_slice(&[0.0692605620025739, 0.6878668077402629, 1.1846117347511247])
+                .unwrap();
+        assert!(cell.check(th1).unwrap().is_feasible());
+        let stopped = cell.execute(RunPlan::Dmp(th1), &mut hand).unwrap();
+        assert!(
+            !stopped.is_feasible() && !stopped.completed,
+            "{:?}",
+            stopped.feasibility
+        );
+        assert_eq!(cell.start_q(), start);
+        assert!(cell.check(th2).unwrap().is_feasible());
+        let next = cell.execute(RunPlan::Dmp(th2), &mut hand).unwrap();
+        assert!(next.completed, "{:?}", next.feasibility);
+        assert_eq!(cell.start_q(), start);
+    }
+}
