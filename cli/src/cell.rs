@@ -215,6 +215,7 @@ impl Cell {
                 },
             ),
         )?;
+        tracing::info!(rtde = %sim.rtde_addr(), lockstep, "simulator started; control program uploaded");
         Ok(Cell {
             sim: Some(sim),
             ctrl,
@@ -245,6 +246,12 @@ impl Cell {
                 },
             ),
         )?;
+        tracing::info!(
+            host,
+            rtde_port,
+            script_port,
+            "connected; control program uploaded"
+        );
         let here = current_joints(&mut ctrl)?;
         let start_q = start_joints(&model, &here, &cfg.limits)?;
         Ok(Cell {
@@ -317,6 +324,7 @@ impl Cell {
 
     /// Moves to the start pose and runs `plan` with `hand`.
     pub fn execute(&mut self, plan: RunPlan, hand: &mut dyn HandSource) -> Result<RunRecord> {
+        tracing::info!(?plan, "moving to the start pose");
         move_to(
             &mut self.ctrl,
             &self.start_q,
@@ -510,20 +518,24 @@ fn run_loop(
             record.peak_joint_speed = record.peak_joint_speed.max(qd[j].abs());
         }
         if let Err(e) = cfg.limits.check_velocity("joint speed", &qd) {
-            violation = Some(
-                feasibility::from_limit_error(t, &e)
+            // A jump to another IK branch shows as a speed: say which it is.
+            let jump = feasibility::branch_jump(feasibility::Stage::Run, t, &q_prev, &q);
+            violation = Some(match jump {
+                Some(v) => v,
+                None => feasibility::from_limit_error(t, &e)
                     .ok_or_else(|| Error::robot(format!("t = {t:.3} s: speed check"), e))?,
-            );
+            });
             break;
         }
         // 4. Stream the target; the robot's next state comes back. ur-rtde refuses a target
         //    beyond the speed or acceleration limits before sending it.
         let s = match ctrl.step_servo_j(&q, &cfg.servo) {
             Err(ur_rtde::Error::Infeasible(v)) => {
-                violation = Some(Violation {
+                let jump = feasibility::branch_jump(feasibility::Stage::Run, t, &q_prev, &q);
+                violation = Some(jump.unwrap_or(Violation {
                     time_s: t,
                     ..feasibility::from_kinematics(feasibility::Stage::Run, &v)
-                });
+                }));
                 break;
             }
             r => ctl(&format!("cycle {k}, t = {t:.3} s: servo_j"), r)?,
@@ -550,6 +562,7 @@ fn run_loop(
     }
     record.completed = violation.is_none() && record.cycles == n;
     if let Some(v) = violation {
+        tracing::warn!(violation = %v, cycles = record.cycles, "run stopped; robot stopped");
         record.feasibility = Feasibility::Infeasible(v);
         // Stop at once, then keep the watchdog fed while decelerating.
         ctl(
@@ -566,6 +579,13 @@ fn run_loop(
     record.hand = hand.stats();
     record.latent_cost = hand.latent_cost();
     record.wall_s = wall.elapsed().as_secs_f64();
+    tracing::info!(
+        cycles = record.cycles,
+        missed = record.missed_cycles,
+        peak_speed = record.peak_joint_speed,
+        wall_s = record.wall_s,
+        "run done"
+    );
     if record.cycles == 0 && n > 0 && record.is_feasible() {
         return Err(Error::Runtime(
             "the run did not execute a single cycle".into(),
@@ -651,4 +671,47 @@ pub fn status(
         fmt6(&q),
         fmt6(&pose)
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::operator::{CostWeights, Participant, Scene, VirtualHand};
+
+    /// A run stopped at a limit leaves the arm wherever it stopped; the next run's check and
+    /// start do not depend on that: the same start configuration, and a feasible θ runs to
+    /// its end (the demo's P1: θ_1 is stopped, θ_2 completes).
+    #[test]
+    fn a_stopped_run_does_not_move_the_next_runs_start() {
+        let model = crate::model::demo_model().unwrap();
+        let cfg = CellConfig {
+            feed_while_checking: false,
+            ..CellConfig::default()
+        };
+        let mut cell = Cell::simulated(model, true, cfg).unwrap();
+        let start = cell.start_q();
+        let p1 = Participant::defaults(1).remove(0);
+        let mut hand = VirtualHand::new(p1, Scene::default(), CostWeights::default());
+        let th1 = crate::theta::from_slice(&[
+            0.03889908816358606,
+            0.5938943715748971,
+            1.4826327617900337,
+        ])
+        .unwrap();
+        let th2 =
+            crate::theta::from_slice(&[0.0692605620025739, 0.6878668077402629, 1.1846117347511247])
+                .unwrap();
+        assert!(cell.check(th1).unwrap().is_feasible());
+        let stopped = cell.execute(RunPlan::Dmp(th1), &mut hand).unwrap();
+        assert!(
+            !stopped.is_feasible() && !stopped.completed,
+            "{:?}",
+            stopped.feasibility
+        );
+        assert_eq!(cell.start_q(), start);
+        assert!(cell.check(th2).unwrap().is_feasible());
+        let next = cell.execute(RunPlan::Dmp(th2), &mut hand).unwrap();
+        assert!(next.completed, "{:?}", next.feasibility);
+        assert_eq!(cell.start_q(), start);
+    }
 }
