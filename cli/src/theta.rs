@@ -57,7 +57,7 @@ pub fn from_slice(v: &[f64]) -> Result<Theta> {
     Ok(th)
 }
 
-/// Parses `TAU,KS,KM` (what [`format`] prints).
+/// Parses `TAU,KS,KM` (what [`format()`] prints).
 ///
 /// # Examples
 /// ```
