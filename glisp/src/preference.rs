@@ -49,7 +49,7 @@ impl Preference {
     }
 }
 
-/// The answer to a [`Query`]: the preference and optional C-GLISp labels of the candidate
+/// The answer to a [`Query`](crate::Query): the preference and optional C-GLISp labels of the candidate
 /// (`None` counts as `true`). An infeasible candidate never becomes the best.
 ///
 /// # Examples
@@ -96,7 +96,7 @@ impl Answer {
     }
 }
 
-/// One answered comparison (indices into [`Glisp::samples`]).
+/// One answered comparison (indices into [`Glisp::samples`](crate::Glisp::samples)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Comparison {
     /// Index of the candidate.
