@@ -9,7 +9,7 @@ use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{IntoPyDict, PyDict};
 
 pyo3::create_exception!(
     dmps_rs,
@@ -29,6 +29,10 @@ fn to_py(e: dmps::DmpError) -> PyErr {
 fn value_error(msg: String) -> PyErr {
     DmpError::new_err(msg)
 }
+
+/// Bound on a rollout's steps: 10⁷ samples of 14 floats are 1.1 GB (5.6 h at 500 Hz); more
+/// would fail to allocate and abort the interpreter instead of raising.
+const MAX_ROLLOUT_STEPS: usize = 10_000_000;
 
 type Vec1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
 type Out1<'py> = Bound<'py, PyArray1<f64>>;
@@ -85,13 +89,7 @@ fn options(
     let mut learn = to_object(&LearnSettings::default())?;
     let mut dmp = to_object(&DmpSettings::default())?;
     if let Some(kwargs) = kwargs {
-        let json: String = py
-            .import("json")?
-            .call_method1("dumps", (kwargs,))?
-            .extract()?;
-        let given: serde_json::Map<String, serde_json::Value> =
-            serde_json::from_str(&json).map_err(|e| value_error(e.to_string()))?;
-        for (key, value) in given {
+        for (key, value) in json_map(py, kwargs, "option")? {
             if learn.contains_key(&key) {
                 learn.insert(key, value);
             } else if dmp.contains_key(&key) {
@@ -108,6 +106,29 @@ fn options(
     let learn: LearnSettings = from_object(learn, "learning option")?;
     let dmp: DmpSettings = from_object(dmp, "DMP setting")?;
     Ok((learn, dmp))
+}
+
+/// A dict's entries as JSON values, each converted on its own so that an error (a NaN or
+/// infinite number, a value JSON cannot hold) names its key: "`what` `key`: reason".
+fn json_map(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    what: &str,
+) -> PyResult<serde_json::Map<String, serde_json::Value>> {
+    let dumps = py.import("json")?.getattr("dumps")?;
+    let strict = [("allow_nan", false)].into_py_dict(py)?;
+    let mut out = serde_json::Map::new();
+    for (key, value) in d.iter() {
+        let key: String = key.extract()?;
+        let text: String = dumps
+            .call((value,), Some(&strict))
+            .and_then(|t| t.extract())
+            .map_err(|e| value_error(format!("{what} `{key}`: {e}")))?;
+        let value =
+            serde_json::from_str(&text).map_err(|e| value_error(format!("{what} `{key}`: {e}")))?;
+        out.insert(key, value);
+    }
+    Ok(out)
 }
 
 fn to_object<T: serde::Serialize>(v: &T) -> PyResult<serde_json::Map<String, serde_json::Value>> {
@@ -182,7 +203,7 @@ impl<'py> Hand<'py> {
             let q = quat::from_xyzw([r[1], r[2], r[3], r[4]], "hand", i).map_err(to_py)?;
             if !r[0].is_finite() || out.last().is_some_and(|(t, _)| *t >= r[0]) {
                 return Err(value_error(format!(
-                    "`hand` row {i}: time {} is not finite and after the previous row's",
+                    "`hand` row {i}: time {} is not finite or not after the previous row's",
                     r[0]
                 )));
             }
@@ -359,11 +380,8 @@ impl PyCartesianDmp {
         let limits = match limits {
             None => s.limits,
             Some(d) => {
-                let json: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
                 let mut m = to_object(&dmps::Limits::default())?;
-                let given: serde_json::Map<String, serde_json::Value> =
-                    serde_json::from_str(&json).map_err(|e| value_error(e.to_string()))?;
-                for (k, v) in given {
+                for (k, v) in json_map(py, d, "limit")? {
                     if !m.contains_key(&k) {
                         return Err(value_error(format!("unknown limit `{k}`")));
                     }
@@ -519,6 +537,13 @@ impl PyCartesianDmp {
             Some(n) => n,
             None => model.steps_to_end(dt).map_err(to_py)?,
         };
+        if n >= MAX_ROLLOUT_STEPS {
+            return Err(value_error(format!(
+                "rollout of {n} steps: at most {} steps fit in memory here (a larger dt, or \
+                 step() in a loop, for longer runs)",
+                MAX_ROLLOUT_STEPS - 1
+            )));
+        }
         let hand = Hand::parse(hand)?;
         let mut cursor = 0;
         let q0 = match q0_hand {

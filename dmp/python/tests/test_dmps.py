@@ -215,3 +215,23 @@ def test_limits_saturate_and_are_reported(model):
         model.set_run_options(goal_reference="hand")
     model.set_run_options(goal_reference="hand_start")
     assert model.settings["goal_reference"] == "hand_start"
+
+
+def test_nan_or_unserialisable_options_name_their_key(demo):
+    t, p, q = demo
+    with pytest.raises(dmps_rs.DmpError, match="option `alpha_z`"):
+        dmps_rs.CartesianDmp.learn(t, p, q, alpha_z=float("nan"))
+    with pytest.raises(dmps_rs.DmpError, match="option `n_basis`"):
+        dmps_rs.CartesianDmp.learn(t, p, q, n_basis=object())
+    model = dmps_rs.CartesianDmp.learn(t, p, q)
+    with pytest.raises(dmps_rs.DmpError, match="limit `max_linear_velocity_m_s`"):
+        model.set_run_options(limits={"max_linear_velocity_m_s": float("inf")})
+
+
+def test_huge_rollouts_raise_instead_of_aborting(model):
+    with pytest.raises(dmps_rs.DmpError, match="at most"):
+        model.rollout(n_steps=10**15)
+    with pytest.raises(dmps_rs.DmpError, match="at most"):
+        model.rollout(dt=1e-300)
+    with pytest.raises(dmps_rs.DmpError, match="not after the previous"):
+        model.rollout(hand=[[0, 0, 0, 0, 1], [0, 0, 0, 0, 1]], n_steps=2)
