@@ -7,7 +7,7 @@ use glis::{Answer, Bounds, Glisp, Preference, Settings};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{IntoPyDict, PyDict, PyString};
 
 type Out1<'py> = Bound<'py, PyArray1<f64>>;
 use std::collections::HashMap;
@@ -38,13 +38,17 @@ fn settings(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Sett
         _ => return Err(error("settings do not serialise to a JSON object".into())),
     };
     if let Some(kwargs) = kwargs {
-        let json: String = py
-            .import("json")?
-            .call_method1("dumps", (kwargs,))?
-            .extract()?;
-        let given: serde_json::Map<String, serde_json::Value> =
-            serde_json::from_str(&json).map_err(|e| error(e.to_string()))?;
-        for (key, value) in given {
+        let dumps = py.import("json")?.getattr("dumps")?;
+        let strict = [("allow_nan", false)].into_py_dict(py)?;
+        for (key, value) in kwargs.iter() {
+            let key: String = key.extract()?;
+            // each value on its own, so that a NaN or a value JSON cannot hold names its key
+            let text: String = dumps
+                .call((value,), Some(&strict))
+                .and_then(|t| t.extract())
+                .map_err(|e| error(format!("setting `{key}`: {e}")))?;
+            let value: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| error(format!("setting `{key}`: {e}")))?;
             if !m.contains_key(&key) {
                 let known: Vec<&str> = m.keys().map(String::as_str).collect();
                 return Err(error(format!(
@@ -338,10 +342,15 @@ impl PyGlisp {
         };
         match doc.get("format_version").and_then(serde_json::Value::as_u64) {
             Some(STATE_FORMAT_VERSION) => {}
-            other => {
+            Some(version) => {
                 return Err(error(format!(
-                    "state file format_version {other:?} is not supported (this build reads {STATE_FORMAT_VERSION})"
+                    "field `format_version` is {version}, this build reads version {STATE_FORMAT_VERSION}"
                 )))
+            }
+            None => {
+                return Err(error(
+                    "field `format_version` missing or not an integer".into(),
+                ))
             }
         }
         let names: Vec<String> = doc
@@ -401,10 +410,15 @@ impl PyGlisp {
             let q = self.query()?;
             let (fc, fi) = (value(&q.candidate)?, value(&q.incumbent)?);
             let feasible = fc.is_finite();
-            let pref = if feasible {
-                Preference::from_values(fc, fi, tol)
-            } else {
-                Preference::Worse
+            if !fi.is_finite() && self.opt.answers().is_empty() {
+                // θ_1, never a candidate, is labelled through its own call
+                self.opt.mark_incumbent_infeasible().map_err(to_py)?;
+            }
+            let pref = match (feasible, fi.is_finite()) {
+                (false, _) => Preference::Worse,
+                // a feasible set after an infeasible incumbent is better (as `copaint` tells it)
+                (true, false) => Preference::Better,
+                (true, true) => Preference::from_values(fc, fi, tol),
             };
             self.opt
                 .tell(Answer {

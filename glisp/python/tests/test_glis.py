@@ -195,7 +195,22 @@ def test_rejections_raise_with_the_rust_message():
         glis_rs.GLISp.from_json("{not json")
     doc = json.loads(opt.to_json())
     doc["format_version"] = 9
-    with pytest.raises(glis_rs.GlispError, match="format_version Some\\(9\\)|format_version"):
+    with pytest.raises(glis_rs.GlispError, match="`format_version` is 9, this build reads version 1"):
         glis_rs.GLISp.from_json(json.dumps(doc))
     with pytest.raises(OSError):
         glis_rs.GLISp.load("/nonexistent/state.json")
+
+
+def test_a_nan_setting_names_its_key():
+    with pytest.raises(glis_rs.GlispError, match="setting `delta_e`"):
+        glis_rs.GLISp(([0.0], [1.0]), delta_e=float("nan"))
+
+
+def test_minimize_labels_an_infeasible_first_incumbent():
+    f = lambda x: math.nan if x[0] > 0.5 else (x[0] - 0.3) ** 2
+    seeds = [s for s in range(40)
+             if glis_rs.GLISp(([0.0], [1.0]), budget=10, seed=s).initialize()[0][0] > 0.5]
+    assert seeds, "no seed draws theta_1 in the infeasible half"
+    opt = glis_rs.GLISp(([0.0], [1.0]), budget=10, seed=seeds[0])
+    best, fb = opt.minimize(f)
+    assert best[0] <= 0.5 and math.isfinite(fb)
