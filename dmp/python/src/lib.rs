@@ -76,6 +76,12 @@ fn fixed<const N: usize>(a: &Vec1<'_>, what: &str) -> PyResult<[f64; N]> {
     Ok(out)
 }
 
+/// θ from any sequence (tuple, list, array) of the three values τ̄, k_s, k_m.
+fn theta_of(a: &Vec1<'_>) -> PyResult<Theta> {
+    let [tau_bar, k_s, k_m] = fixed::<3>(a, "theta")?;
+    Ok(Theta { tau_bar, k_s, k_m })
+}
+
 fn quaternion(a: &Vec1<'_>, what: &'static str) -> PyResult<UnitQuaternion<f64>> {
     quat::from_xyzw(fixed::<4>(a, what)?, what, 0).map_err(to_py)
 }
@@ -336,11 +342,8 @@ impl PyCartesianDmp {
     }
 
     #[setter]
-    fn set_theta(&mut self, theta: (f64, f64, f64)) -> PyResult<()> {
-        let (tau_bar, k_s, k_m) = theta;
-        self.model
-            .set_theta(Theta { tau_bar, k_s, k_m })
-            .map_err(to_py)
+    fn set_theta(&mut self, theta: Vec1<'_>) -> PyResult<()> {
+        self.model.set_theta(theta_of(&theta)?).map_err(to_py)
     }
 
     /// The DMP settings as a dict (gains, σ_r/σ_s parameters, k_s, k_m, goal reference,
@@ -521,17 +524,15 @@ impl PyCartesianDmp {
     fn rollout<'py>(
         &self,
         py: Python<'py>,
-        theta: Option<(f64, f64, f64)>,
+        theta: Option<Vec1<'py>>,
         hand: Option<&Bound<'py, PyAny>>,
         dt: f64,
         n_steps: Option<usize>,
         q0_hand: Option<Vec1<'py>>,
     ) -> PyResult<Rollout> {
         let mut model = self.model.clone();
-        if let Some((tau_bar, k_s, k_m)) = theta {
-            model
-                .set_theta(Theta { tau_bar, k_s, k_m })
-                .map_err(to_py)?;
+        if let Some(theta) = theta {
+            model.set_theta(theta_of(&theta)?).map_err(to_py)?;
         }
         let n = match n_steps {
             Some(n) => n,

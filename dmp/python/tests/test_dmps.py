@@ -235,3 +235,11 @@ def test_huge_rollouts_raise_instead_of_aborting(model):
         model.rollout(dt=1e-300)
     with pytest.raises(dmps_rs.DmpError, match="not after the previous"):
         model.rollout(hand=[[0, 0, 0, 0, 1], [0, 0, 0, 0, 1]], n_steps=2)
+
+
+def test_theta_accepts_any_sequence_of_three(model):
+    assert len(model.rollout(theta=[0.0625, 0.0, 1.0])) == 8001
+    model.theta = np.array([0.25, 0.5, 1.2])
+    assert model.theta == (0.25, 0.5, 1.2)
+    with pytest.raises(dmps_rs.DmpError, match="`theta` has 2 entries, expected 3"):
+        model.theta = [0.25, 0.5]
