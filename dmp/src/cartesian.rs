@@ -288,6 +288,10 @@ pub struct Rollout {
 }
 
 impl CartesianDmp {
+    /// The most steps one [`CartesianDmp::rollout`] returns (10⁷ samples, ≈ 1.1 GB): beyond
+    /// that the samples would not fit in memory, so a rollout is refused instead of aborting.
+    pub const MAX_ROLLOUT_STEPS: usize = 10_000_000;
+
     /// Learns a model from one demonstration; θ starts at `τ̄ = 1/T_demo` and the settings'
     /// `k_s`, `k_m`.
     pub fn learn(
@@ -624,6 +628,11 @@ impl CartesianDmp {
     /// `n_steps` steps of `dt_s` from [`CartesianDmp::start`]`(q0_hand)`, asking `hand(t_s)`
     /// for the hand orientation at the start of each step. Equal to repeated
     /// [`CartesianDmp::step`] calls.
+    ///
+    /// # Errors
+    /// [`DmpError::InvalidSetting`] (`n_steps`) above [`CartesianDmp::MAX_ROLLOUT_STEPS`]
+    /// (the samples would not fit in memory: step in a loop instead), and any error of
+    /// [`CartesianDmp::start`] or [`CartesianDmp::step`].
     pub fn rollout<F>(
         &self,
         q0_hand: &UnitQuaternion<f64>,
@@ -634,6 +643,13 @@ impl CartesianDmp {
     where
         F: FnMut(f64) -> UnitQuaternion<f64>,
     {
+        if n_steps > Self::MAX_ROLLOUT_STEPS {
+            return Err(DmpError::InvalidSetting {
+                name: "n_steps",
+                value: n_steps as f64,
+                requirement: "at most 10^7 (about 5.6 h at 500 Hz): step in a loop for longer runs",
+            });
+        }
         let mut state = self.start(q0_hand)?;
         let mut samples = Vec::with_capacity(n_steps + 1);
         samples.push(CartesianSample::from(&state));

@@ -102,3 +102,33 @@ fn set_start_and_goal_reject_bad_poses_and_change_nothing() {
     ));
     assert_eq!(model, before);
 }
+
+#[test]
+fn a_rollout_too_long_for_memory_is_refused_not_aborted() {
+    let demo = read_demo(&fixture_path());
+    let model =
+        CartesianDmp::learn(&demo, &LearnSettings::default(), DmpSettings::default()).unwrap();
+    let still = UnitQuaternion::identity();
+    for n in [CartesianDmp::MAX_ROLLOUT_STEPS + 1, usize::MAX] {
+        let e = model.rollout(&still, 0.002, n, |_| still).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                dmps::DmpError::InvalidSetting {
+                    name: "n_steps",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+    }
+    // A rollout within the cap still runs.
+    assert_eq!(
+        model
+            .rollout(&still, 0.01, 10, |_| still)
+            .unwrap()
+            .samples
+            .len(),
+        11
+    );
+}
