@@ -1,4 +1,4 @@
-//! Settings of the optimiser, their documented defaults (the paper's and `../shared/spec/glisp.md`)
+//! Settings of the optimiser, their documented defaults (the paper's, and the project's GLISp spec)
 //! and their validation.
 
 use crate::{GlispError, LinearConstraints};
