@@ -18,7 +18,7 @@ say() { echo "--- python: $* ($(( $(date +%s) - start )) s)"; }
 say "venv in $work/venv"
 "$python" -m venv "$work/venv"
 venv="$work/venv/bin"
-"$venv/pip" install --quiet --disable-pip-version-check maturin numpy pytest
+"$venv/pip" install --quiet --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest
 
 rm -rf "$work/wheels"
 for crate in dmp/python glisp/python; do
