@@ -11,7 +11,8 @@ the same machine load.
 Set up (a venv outside the repository, with the wheel installed, e.g. by dmp/python/ci.sh):
     VENV/bin/pip install glis==2.0.2 pyswarm==0.6 pyDOE==0.3.8
 Run from the repository root:
-    VENV/bin/python glisp/python/compare_glis.py [SEEDS] [PROBLEM]
+    VENV/bin/python glisp/python/compare_glis.py [SEEDS [spec|all|PROBLEM[,PROBLEM…]]]
+(default 20 seeds, the spec's five problems; `all` adds the 4–6-dimensional ones).
 """
 import math
 import os
@@ -42,8 +43,12 @@ def one_d_min():
     return one_d([(a + b) / 2])
 
 
+# the minima glisp/examples/glis_compare.rs uses (one_d's is computed below)
 F_STAR = {"camel": -1.031628453489877, "branin": 0.397887357729738,
-          "hartman3": -3.862782147820755, "paper3": 0.0}
+          "hartman3": -3.862782147820755, "paper3": 0.0, "levy4": 0.0,
+          "shekel4": -10.53640981669205, "michalewicz5": -4.68765817908782,
+          "hartman6": -3.322368011415515}
+SPEC_SUITE = ["camel", "branin", "hartman3", "one_d", "paper3"]
 
 
 def our_run(f, lb, ub, budget, initial, seed):
@@ -70,17 +75,19 @@ def our_run(f, lb, ub, budget, initial, seed):
 
 def main():
     seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 20
-    only = sys.argv[2] if len(sys.argv) > 2 else None
+    which = sys.argv[2] if len(sys.argv) > 2 else "spec"
+    only = SPEC_SUITE if which == "spec" else [p[0] for p in PROBLEMS] if which == "all" else which.split(",")
     F_STAR["one_d"] = one_d_min()
     reference_run(paper3, [0.02, 0.3, 1.0], [0.1, 0.7, 1.5], 8, 4, 0)  # numba warm-up
     rows = []
     for name, f, lb, ub, budget, initial in PROBLEMS:
-        if only and name != only:
+        if name not in only:
             continue
         og, rg, oa, ra, orc, rrc = [], [], [], [], [], []
         for seed in range(seeds):
             fo, a, r = our_run(f, lb, ub, budget, initial, seed)
-            fr, a2, r2 = reference_run(f, lb, ub, budget, initial, seed)
+            ref = reference_run(f, lb, ub, budget, initial, seed)  # (f(x*), [x*,] active, recal)
+            fr, a2, r2 = ref[0], ref[-2], ref[-1]
             og.append(fo - F_STAR[name])
             rg.append(fr - F_STAR[name])
             oa += a
