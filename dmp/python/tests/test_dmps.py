@@ -215,3 +215,13 @@ def test_limits_saturate_and_are_reported(model):
         model.set_run_options(goal_reference="hand")
     model.set_run_options(goal_reference="hand_start")
     assert model.settings["goal_reference"] == "hand_start"
+
+
+def test_stubs_name_every_public_item():
+    stubs = (pathlib.Path(__file__).resolve().parents[1] / "dmps_rs.pyi").read_text()
+    for cls in (dmps_rs.CartesianDmp, dmps_rs.Rollout):
+        assert f"class {cls.__name__}" in stubs
+        for name in (n for n in dir(cls) if not n.startswith("_")):
+            assert f"def {name}(" in stubs or f"{name}:" in stubs, f"{cls.__name__}.{name}"
+    for name in ("read_demonstration", "quat_distance"):
+        assert f"def {name}(" in stubs

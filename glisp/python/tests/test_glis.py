@@ -199,3 +199,10 @@ def test_rejections_raise_with_the_rust_message():
         glis_rs.GLISp.from_json(json.dumps(doc))
     with pytest.raises(OSError):
         glis_rs.GLISp.load("/nonexistent/state.json")
+
+
+def test_stubs_name_every_public_item():
+    stubs = (pathlib.Path(__file__).resolve().parents[1] / "glis_rs.pyi").read_text()
+    for name in (n for n in dir(glis_rs.GLISp) if not n.startswith("_")):
+        assert f"def {name}(" in stubs, f"GLISp.{name}"
+    assert "def minimize(" in stubs and "class GlispError(ValueError)" in stubs
