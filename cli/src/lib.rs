@@ -29,6 +29,7 @@
 pub mod cell;
 pub mod cohort;
 mod error;
+pub mod explain;
 pub mod feasibility;
 pub mod figures;
 pub mod files;

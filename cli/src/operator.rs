@@ -319,6 +319,52 @@ pub struct RunCost {
     pub total: f64,
 }
 
+impl RunCost {
+    /// The weighted terms whose sum is [`RunCost::total`] for `model` with `weights`, named
+    /// (`upper arm`, `wrist`, `trunk`, `dispersion`, `unpainted`, `pace` for the ergonomic
+    /// participant, one cost unit per RULA point; `dispersion`, `wrist`, `overhead`,
+    /// `unpainted`, `pace` for the simple one).
+    ///
+    /// # Examples
+    /// ```
+    /// use copaint::operator::{CostWeights, OperatorModel, RunCost};
+    /// let c = RunCost { hand_dispersion_m: 0.3, mean_wrist_rad: 0.2, overhead_fraction: 0.1,
+    ///     painted_fraction: 0.8, pace_mismatch: 0.1, upper_arm_points: 1.0, wrist_points: 0.5,
+    ///     trunk_points: 0.0, total: 0.0 };
+    /// let terms = c.weighted_terms(OperatorModel::Ergonomic, &CostWeights::default());
+    /// let unpainted = terms.iter().find(|t| t.0 == "unpainted").unwrap().1;
+    /// assert!((unpainted - 3.0 * 0.2).abs() < 1e-12);
+    /// ```
+    pub fn weighted_terms(
+        &self,
+        model: OperatorModel,
+        w: &CostWeights,
+    ) -> Vec<(&'static str, f64)> {
+        let unpainted = w.unpainted * (1.0 - self.painted_fraction);
+        let (dispersion, pace) = (
+            w.motion_per_m * self.hand_dispersion_m,
+            w.pace * self.pace_mismatch,
+        );
+        match model {
+            OperatorModel::Ergonomic => vec![
+                ("upper arm", self.upper_arm_points),
+                ("wrist", self.wrist_points),
+                ("trunk", self.trunk_points),
+                ("dispersion", dispersion),
+                ("unpainted", unpainted),
+                ("pace", pace),
+            ],
+            OperatorModel::Simple => vec![
+                ("dispersion", dispersion),
+                ("wrist", w.wrist_per_rad * self.mean_wrist_rad),
+                ("overhead", w.overhead * self.overhead_fraction),
+                ("unpainted", unpainted),
+                ("pace", pace),
+            ],
+        }
+    }
+}
+
 /// One recorded hand sample (base frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandSample {
@@ -625,6 +671,27 @@ mod tests {
         let n = (duration * 30.0) as usize;
         for k in 0..=n {
             op.observe(k as f64 / 30.0, pose);
+        }
+    }
+
+    #[test]
+    fn the_weighted_terms_add_up_to_the_total() {
+        for model in [OperatorModel::Simple, OperatorModel::Ergonomic] {
+            let scene = Scene {
+                model,
+                ..Scene::default()
+            };
+            let w = CostWeights::default();
+            let mut op = VirtualOperator::new(participant(1.7), scene, w, &start(), 20.0);
+            run_still(&mut op, &start(), 6.0);
+            let c = op.cost();
+            let terms = c.weighted_terms(model, &w);
+            let sum: f64 = terms.iter().map(|t| t.1).sum();
+            assert!((sum - c.total).abs() < 1e-9, "{model:?}: {terms:?} {c:?}");
+            assert!(
+                terms.iter().any(|t| t.0 == "unpainted" && t.1 > 0.0),
+                "{terms:?}"
+            );
         }
     }
 

@@ -637,6 +637,18 @@ pub struct ParticipantReport {
     /// ξ of the optimised test.
     #[serde(skip)]
     pub opt_xi: Vec<f64>,
+    /// Time stamps (s) of the static test's hand samples (those of `static_x`).
+    #[serde(skip)]
+    pub static_t: Vec<f64>,
+    /// Time stamps (s) of the optimised test's hand samples.
+    #[serde(skip)]
+    pub opt_t: Vec<f64>,
+    /// Hand z (m, above the base) of the static test.
+    #[serde(skip)]
+    pub static_z: Vec<f64>,
+    /// Hand z (m, above the base) of the optimised test.
+    #[serde(skip)]
+    pub opt_z: Vec<f64>,
     /// The robot trajectory of the optimised test.
     #[serde(skip)]
     pub trajectory: Vec<TrajSample>,
@@ -663,6 +675,11 @@ pub struct StudyReport {
     pub incomplete: Vec<IncompleteParticipant>,
     /// The scene check before the cohort ran (ergonomic participants; `null` otherwise).
     pub placement: Option<PlacementCheck>,
+    /// The virtual participants' model.
+    pub operator: OperatorModel,
+    /// The weights of their latent cost (with `operator`, what splits a cost into its terms:
+    /// [`RunCost::weighted_terms`]).
+    pub weights: CostWeights,
 }
 
 /// A participant whose study ended without an optimised test (θ* infeasible before the run:
@@ -882,6 +899,8 @@ fn run_study_checked(
         wall_s: wall.elapsed().as_secs_f64(),
         incomplete,
         placement,
+        operator: cfg.scene.model,
+        weights: cfg.weights,
     })
 }
 
@@ -1090,6 +1109,10 @@ fn participant_report(
         opt_x: opt_s.iter().map(|s| s.x_m).collect(),
         static_xi: xi(&static_s, ergo_metrics::Recording::Static).map_err(metrics_err)?,
         opt_xi: xi(&opt_s, ergo_metrics::Recording::Optimized).map_err(metrics_err)?,
+        static_t: static_s.iter().map(|s| s.t_s).collect(),
+        opt_t: opt_s.iter().map(|s| s.t_s).collect(),
+        static_z: static_s.iter().map(|s| s.z_m).collect(),
+        opt_z: opt_s.iter().map(|s| s.z_m).collect(),
         trajectory: opt_run.trajectory,
     })
 }

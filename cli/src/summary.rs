@@ -2,6 +2,7 @@
 //! the studies' reports (never written by hand), with *reproduced / not reproduced* against
 //! the criterion stated in the table.
 
+use crate::explain;
 use crate::study::{percent, ParticipantReport, StudyReport};
 use crate::theta::format as theta;
 use serde::Serialize;
@@ -132,6 +133,10 @@ pub struct Finding {
     pub cohort: String,
     /// Whether the criterion holds (`None` when it cannot be computed).
     pub reproduced: Option<bool>,
+    /// When it is not reproduced: what the same runs show of why, one line computed by
+    /// [`crate::explain`] (`None` otherwise, or when there is nothing to measure).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub explanation: Option<String>,
 }
 
 /// Pearson's correlation of `(x, y)` pairs (`None` below 3 pairs or for a constant column).
@@ -189,13 +194,14 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
         }
     }
     let fmt_corr = |c: Option<f64>| c.map_or_else(|| "n/a".to_string(), |c| format!("{c:+.2}"));
-    vec![
+    let mut findings = vec![
         Finding {
             finding: "λ_x > 0 beyond its baseline (the static trace against itself)",
             paper: "λ_x 29–73 %, > 0 for all 15 (no baseline reported)",
             criterion: "≥ 70 % of participants",
             cohort: share(excess),
             reproduced: at_least(excess, 0.7),
+            explanation: None,
         },
         Finding {
             finding: "λ_z > 0",
@@ -203,6 +209,7 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
             criterion: "≥ 70 % of participants",
             cohort: format!("{}, mean {:+.1} %", share(lz), 100.0 * lz_mean),
             reproduced: at_least(lz, 0.7),
+            explanation: None,
         },
         Finding {
             finding: "ξ_opt < 1 (hand below the shoulder in the optimised test)",
@@ -210,6 +217,7 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
             criterion: "≥ 70 % of participants",
             cohort: share(xi),
             reproduced: at_least(xi, 0.7),
+            explanation: None,
         },
         Finding {
             finding: "short participants pick high k_m",
@@ -217,6 +225,7 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
             criterion: "corr(height, k_m*) ≤ −0.4",
             cohort: format!("corr = {}", fmt_corr(c_km)),
             reproduced: c_km.map(|c| c <= -0.4),
+            explanation: None,
         },
         Finding {
             finding: "short participants pick high k_s",
@@ -224,6 +233,7 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
             criterion: "corr(height, k_s*) ≤ −0.4",
             cohort: format!("corr = {}", fmt_corr(c_ks)),
             reproduced: c_ks.map(|c| c <= -0.4),
+            explanation: None,
         },
         Finding {
             finding: "the run length 1/τ̄* follows each participant's pace",
@@ -231,6 +241,7 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
             criterion: "corr(pace, 1/τ̄*) ≥ 0.4",
             cohort: format!("1/τ̄* {t_lo:.0}–{t_hi:.0} s, corr = {}", fmt_corr(c_t)),
             reproduced: c_t.map(|c| c >= 0.4),
+            explanation: None,
         },
         Finding {
             finding: "the robot helps: θ* no worse than the static test",
@@ -238,6 +249,7 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
             criterion: "latent cost θ* ≤ static for every participant",
             cohort: share(helps),
             reproduced: (n > 0).then_some(helps == n),
+            explanation: None,
         },
         Finding {
             finding: "runs stopped at a limit",
@@ -248,11 +260,30 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
                 100.0 * stopped as f64 / executed.max(1) as f64
             ),
             reproduced: (executed > 0).then_some(stopped as f64 <= 0.02 * executed as f64),
+            explanation: None,
         },
-    ]
+    ];
+    type Why = fn(&[StudyReport]) -> Option<String>;
+    let why: [Why; 8] = [
+        |r| explain::baseline_gap(r).map(|e| e.to_string()),
+        |r| explain::lambda_z_halves(r).map(|e| e.to_string()),
+        |r| explain::overhead_excursions(r).map(|e| e.to_string()),
+        |r| explain::gain_split(r, 2).map(|e| e.to_string()),
+        |r| explain::gain_split(r, 1).map(|e| e.to_string()),
+        |r| explain::pace_range(r).map(|e| e.to_string()),
+        |r| explain::costlier_terms(r).map(|e| e.to_string()),
+        |r| explain::stopped_kinds(r).map(|e| e.to_string()),
+    ];
+    for (f, why) in findings.iter_mut().zip(why) {
+        if f.reproduced == Some(false) {
+            f.explanation = why(reports);
+        }
+    }
+    findings
 }
 
-/// The findings as a markdown table.
+/// The findings as a markdown table, then, for those not reproduced, what the runs show of
+/// why ([`Finding::explanation`]), one line each.
 pub fn findings_table(findings: &[Finding]) -> String {
     let mut s =
         String::from("| finding | paper | criterion | this cohort | |\n|---|---|---|---|---|\n");
@@ -267,6 +298,16 @@ pub fn findings_table(findings: &[Finding]) -> String {
             "| {} | {} | {} | {} | {verdict} |",
             f.finding, f.paper, f.criterion, f.cohort
         );
+    }
+    let why: Vec<_> = findings
+        .iter()
+        .filter_map(|f| Some((f.finding, f.explanation.as_ref()?)))
+        .collect();
+    if !why.is_empty() {
+        s.push_str("\nWhy not reproduced, measured from the same runs:\n\n");
+        for (finding, e) in why {
+            let _ = writeln!(s, "- {finding}: {e}.");
+        }
     }
     s
 }
@@ -292,6 +333,33 @@ pub fn demo_text(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_the_findings_not_reproduced_carry_an_explanation() {
+        use crate::explain::tests::{cost, participant, study};
+        let mut worse = participant("P2", 1.7);
+        worse.optimized_cost = cost(0.6, 1.0);
+        let ps = vec![participant("P1", 1.6), worse, participant("P3", 1.9)];
+        let f = findings(&[study(ps)]);
+        let helps = &f[6];
+        assert_eq!(helps.reproduced, Some(false));
+        let why = helps.explanation.as_deref().unwrap();
+        assert!(
+            why.contains("for the 1 whose θ*") && why.contains("unpainted +0.60"),
+            "{why}"
+        );
+        // λ_x, λ_z, ξ_opt and the stopped runs are reproduced: no explanation.
+        for k in [0, 1, 2, 7] {
+            assert_eq!(f[k].reproduced, Some(true), "{:?}", f[k]);
+            assert!(f[k].explanation.is_none(), "{:?}", f[k]);
+        }
+        let table = findings_table(&f);
+        let tail = &table[table.find("Why not reproduced").unwrap()..];
+        assert!(
+            tail.contains("- the robot helps") && !tail.contains("- λ_z"),
+            "{tail}"
+        );
+    }
 
     #[test]
     fn correlation_of_lines_and_constants() {

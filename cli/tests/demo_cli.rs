@@ -165,6 +165,23 @@ fn a_cohort_file_runs_and_the_report_ends_with_the_findings() {
     }
     // Two seeds × two participants are pooled in the findings.
     assert!(tail.contains(" of 4 ("), "{tail}");
+    // Every finding not reproduced, and only those, has a line of why, after the table; the
+    // demo prints the same lines.
+    let rows: Vec<(&str, &str)> = tail
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| finding |"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split(" | ").collect();
+            (cells[0].trim_start_matches("| "), cells[cells.len() - 1])
+        })
+        .collect();
+    assert_eq!(rows.len(), 8, "{tail}");
+    for (finding, verdict) in rows {
+        let line = format!("\n- {finding}: ");
+        let not = verdict.starts_with("not reproduced");
+        assert_eq!(tail.contains(&line), not, "{finding} ({verdict}): {tail}");
+        assert_eq!(stdout.contains(&line), not, "{finding}: {stdout}");
+    }
     let json = |d: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(tmp.path().join(d).join("report.json")).unwrap())
             .unwrap()
