@@ -11,7 +11,8 @@
 //! - [`baseline_gap`] (λ_x beyond its baseline);
 //! - [`gain_split`] (height and k_m* or k_s*): the latent cost of the tested θ with a high
 //!   gain against a low one, for the shorter and the taller half of the cohort;
-//! - [`pace_range`] (the run length and the pace);
+//! - [`pace_range`] (the run length and the pace): the two ranges, and what the pace weighs
+//!   in θ*'s cost;
 //! - [`stopped_kinds`] (runs stopped at a limit).
 //!
 //! The halves of a run are its halves in time (split at the middle of its first and last
@@ -39,9 +40,29 @@ fn range(v: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
     })
 }
 
-/// `v` with its sign, `decimals` after the point, the minus sign typeset.
+/// The first and last of the times `t` when they are finite and `t1 > t0` (`None` for
+/// an empty trace, a single sample, a span of no time or a time that is not finite).
+fn span(t: &[f64]) -> Option<(f64, f64)> {
+    if t.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    range(t.iter().copied()).filter(|(t0, t1)| t1 > t0)
+}
+
+/// `v` with its sign, `decimals` after the point, the minus sign typeset; an unsigned zero
+/// when `v` rounds to zero at that precision, `n/a` when it is not finite.
 fn signed(v: f64, decimals: usize) -> String {
-    format!("{v:+.decimals$}").replace('-', "−")
+    if !v.is_finite() {
+        return "n/a".to_string();
+    }
+    let digits = format!("{:.decimals$}", v.abs());
+    if digits.chars().all(|c| c == '0' || c == '.') {
+        digits
+    } else if v < 0.0 {
+        format!("−{digits}")
+    } else {
+        format!("+{digits}")
+    }
 }
 
 /// The population variance of two groups pooled, split into its within-group and
@@ -97,8 +118,9 @@ pub struct HalvesSpread {
 }
 
 /// The [`HalvesSpread`] of the values `z` at times `t`, split at the middle of `t`'s span
-/// (samples before it are the first half); `None` for traces of different lengths, a half
-/// without samples or values that are not finite.
+/// (samples before it are the first half); `None` for traces of different lengths, times or
+/// values that are not finite, a span of no time (fewer than two distinct times) or a half
+/// without samples.
 ///
 /// # Examples
 /// ```
@@ -108,10 +130,10 @@ pub struct HalvesSpread {
 /// assert!((h.sigma_m - 0.1).abs() < 1e-12 && h.within_m == 0.0 && (h.step_m + 0.2).abs() < 1e-12);
 /// ```
 pub fn halves_spread(t: &[f64], z: &[f64]) -> Option<HalvesSpread> {
-    if t.len() != z.len() {
+    if t.len() != z.len() || t.iter().chain(z).any(|v| !v.is_finite()) {
         return None;
     }
-    let (t0, t1) = range(t.iter().copied())?;
+    let (t0, t1) = span(t)?;
     let middle = 0.5 * (t0 + t1);
     let (mut first, mut second) = (Vec::new(), Vec::new());
     for (&ti, &zi) in t.iter().zip(z) {
@@ -163,7 +185,10 @@ pub struct TermGap {
 
 /// The [`TermGap`] of the participants whose optimised test costs more than the static test
 /// (`None` when there are none), each cost split with its study's model and weights
-/// ([`crate::operator::RunCost::weighted_terms`]).
+/// ([`crate::operator::RunCost::weighted_terms`]). The terms are merged by name and averaged
+/// over all those participants: meant for studies of one operator model (every `demo`
+/// cohort); with both models in `reports`, a term only one model has (`overhead`,
+/// `upper arm`, …) is averaged as if the other model's participants had it at 0.
 pub fn costlier_terms(reports: &[StudyReport]) -> Option<TermGap> {
     let worse: Vec<_> = participants(reports)
         .filter(|(_, p)| p.optimized_cost.total > p.static_cost.total)
@@ -218,42 +243,70 @@ impl fmt::Display for TermGap {
 /// over the participants), for the participants with λ_z ≤ 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeightHalves {
-    /// How many participants.
+    /// How many participants with both traces usable (split by [`halves_spread`]).
     pub participants: usize,
-    /// The optimised tests.
-    pub optimized: HalvesSpread,
-    /// The static tests.
-    pub static_: HalvesSpread,
+    /// How many more with λ_z ≤ 0 whose static or optimised trace cannot be split (empty, a
+    /// single sample, lengths that differ, values that are not finite): left out of the means.
+    pub without_trace: usize,
+    /// The means of the optimised and the static tests (`None` when no participant's traces
+    /// are usable).
+    pub means: Option<(HalvesSpread, HalvesSpread)>,
 }
 
-/// The [`HeightHalves`] of the participants with λ_z ≤ 0 (`None` when there are none or a
-/// trace cannot be split).
+/// The [`HeightHalves`] of the participants with λ_z ≤ 0 (`None` when there are none).
 pub fn lambda_z_halves(reports: &[StudyReport]) -> Option<HeightHalves> {
-    let (mut o, mut s) = (Vec::new(), Vec::new());
+    let (mut o, mut s, mut without_trace) = (Vec::new(), Vec::new(), 0);
     for (_, p) in participants(reports).filter(|(_, p)| p.lambda_z <= 0.0) {
-        o.push(halves_spread(&p.opt_t, &p.opt_z)?);
-        s.push(halves_spread(&p.static_t, &p.static_z)?);
+        match (
+            halves_spread(&p.opt_t, &p.opt_z),
+            halves_spread(&p.static_t, &p.static_z),
+        ) {
+            (Some(a), Some(b)) => {
+                o.push(a);
+                s.push(b);
+            }
+            _ => without_trace += 1,
+        }
+    }
+    if o.is_empty() && without_trace == 0 {
+        return None;
     }
     Some(HeightHalves {
         participants: o.len(),
-        optimized: mean_spread(&o)?,
-        static_: mean_spread(&s)?,
+        without_trace,
+        means: mean_spread(&o).zip(mean_spread(&s)),
     })
+}
+
+/// `"; k more without a usable trace"`, or nothing when `k` is 0.
+fn without(k: usize) -> String {
+    if k == 0 {
+        String::new()
+    } else {
+        format!("; {k} more without a usable trace")
+    }
 }
 
 impl fmt::Display for HeightHalves {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (o, s) = (&self.optimized, &self.static_);
+        let Some((o, s)) = self.means.filter(|_| self.participants > 0) else {
+            return write!(
+                f,
+                "{} with λ_z ≤ 0, none with a usable trace",
+                self.without_trace
+            );
+        };
         write!(
             f,
-            "for the {} with λ_z ≤ 0 (means): hand σz over the run {:.3} m with θ* against {:.3} m static, within the run's two halves {:.3} m against {:.3} m; the second half's mean hand height minus the first's {} m with θ*, {} m static",
+            "for the {} with λ_z ≤ 0 (means): hand σz over the run {:.3} m with θ* against {:.3} m static, within the run's two halves {:.3} m against {:.3} m; the second half's mean hand height minus the first's {} m with θ*, {} m static{}",
             self.participants,
             o.sigma_m,
             s.sigma_m,
             o.within_m,
             s.within_m,
             signed(o.step_m, 3),
-            signed(s.step_m, 3)
+            signed(s.step_m, 3),
+            without(self.without_trace)
         )
     }
 }
@@ -261,9 +314,20 @@ impl fmt::Display for HeightHalves {
 /// How the optimised hand reached the shoulder, for the participants with ξ_opt ≥ 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Excursions {
-    /// How many participants.
+    /// How many participants with a usable optimised trace (ξ and times of the same length,
+    /// finite, spanning some time).
     pub participants: usize,
-    /// The mean fraction of the optimised test's samples with ξ ≥ 1.
+    /// How many more with ξ_opt ≥ 1 without one: left out of the figures.
+    pub without_trace: usize,
+    /// The figures (`None` when no participant's trace is usable).
+    pub figures: Option<ExcursionFigures>,
+}
+
+/// The figures of [`Excursions`], over the participants with a usable trace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExcursionFigures {
+    /// The mean fraction of the optimised test's samples with ξ ≥ 1 (each participant's
+    /// [`ergo_metrics::XiSummary::frac_at_or_above_1`], computed from the same ξ series).
     pub share_mean: f64,
     /// The largest such fraction.
     pub share_max: f64,
@@ -273,43 +337,75 @@ pub struct Excursions {
     pub peak_at: (f64, f64),
 }
 
-/// The [`Excursions`] of the participants with ξ_opt ≥ 1 (`None` when there are none).
-pub fn overhead_excursions(reports: &[StudyReport]) -> Option<Excursions> {
-    let (mut share, mut peak) = (Vec::new(), Vec::new());
-    for (_, p) in participants(reports).filter(|(_, p)| p.xi.optimized.max >= 1.0) {
-        let (xi, t) = (&p.opt_xi, &p.opt_t);
-        let (k, _) = xi
-            .iter()
+/// When in the run the series `xi` at times `t` reaches its maximum, as a fraction of the
+/// run (the first sample of the maximum); `None` for an unusable trace (see [`span`]).
+fn peak_at(xi: &[f64], t: &[f64]) -> Option<f64> {
+    if xi.len() != t.len() || xi.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let (t0, t1) = span(t)?;
+    let (k, _) =
+        xi.iter()
             .enumerate()
             .fold(None, |best: Option<(usize, f64)>, (k, &v)| match best {
                 Some((_, b)) if b >= v => best,
                 _ => Some((k, v)),
             })?;
-        let (t0, t1) = range(t.iter().copied())?;
-        let at = t.get(k).map(|&tk| (tk - t0) / (t1 - t0))?;
-        share.push(xi.iter().filter(|&&v| v >= 1.0).count() as f64 / xi.len() as f64);
-        peak.push(at);
+    Some((t[k] - t0) / (t1 - t0)).filter(|a| a.is_finite())
+}
+
+/// The [`Excursions`] of the participants with ξ_opt ≥ 1 (`None` when there are none); a
+/// participant whose optimised trace is unusable (empty, a single sample, lengths that
+/// differ, values that are not finite) is counted in [`Excursions::without_trace`] instead.
+pub fn overhead_excursions(reports: &[StudyReport]) -> Option<Excursions> {
+    let (mut share, mut peak, mut without_trace) = (Vec::new(), Vec::new(), 0);
+    for (_, p) in participants(reports).filter(|(_, p)| p.xi.optimized.max >= 1.0) {
+        let frac = p.xi.optimized.frac_at_or_above_1;
+        match peak_at(&p.opt_xi, &p.opt_t).filter(|_| frac.is_finite()) {
+            Some(at) => {
+                share.push(frac);
+                peak.push(at);
+            }
+            None => without_trace += 1,
+        }
     }
+    if share.is_empty() && without_trace == 0 {
+        return None;
+    }
+    let figures = || {
+        Some(ExcursionFigures {
+            share_mean: mean(share.iter().copied())?,
+            share_max: range(share.iter().copied())?.1,
+            peak_at_mean: mean(peak.iter().copied())?,
+            peak_at: range(peak.iter().copied())?,
+        })
+    };
     Some(Excursions {
         participants: share.len(),
-        share_mean: mean(share.iter().copied())?,
-        share_max: range(share.iter().copied())?.1,
-        peak_at_mean: mean(peak.iter().copied())?,
-        peak_at: range(peak.iter().copied())?,
+        without_trace,
+        figures: figures(),
     })
 }
 
 impl fmt::Display for Excursions {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let Some(e) = self.figures.filter(|_| self.participants > 0) else {
+            return write!(
+                f,
+                "{} with ξ_opt ≥ 1, none with a usable trace",
+                self.without_trace
+            );
+        };
         write!(
             f,
-            "for the {} with ξ_opt ≥ 1: the hand at or above the shoulder in {:.1} % of the optimised test's samples (mean; at most {:.1} %), its highest at {:.0}–{:.0} % of the run (mean {:.0} %)",
+            "for the {} with ξ_opt ≥ 1: the hand at or above the shoulder in {:.1} % of the optimised test's samples (mean; at most {:.1} %), its highest at {:.0}–{:.0} % of the run (mean {:.0} %){}",
             self.participants,
-            100.0 * self.share_mean,
-            100.0 * self.share_max,
-            100.0 * self.peak_at.0,
-            100.0 * self.peak_at.1,
-            100.0 * self.peak_at_mean
+            100.0 * e.share_mean,
+            100.0 * e.share_max,
+            100.0 * e.peak_at.0,
+            100.0 * e.peak_at.1,
+            100.0 * e.peak_at_mean,
+            without(self.without_trace)
         )
     }
 }
@@ -317,14 +413,15 @@ impl fmt::Display for Excursions {
 /// λ_x and its baseline, for the participants whose λ_x is not beyond it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BaselineGap {
-    /// How many participants with a baseline.
+    /// How many participants with a baseline (λ_x and baseline finite).
     pub participants: usize,
-    /// How many more without one (their static trace too short or constant).
+    /// How many more without one (their static trace too short or constant, or λ_x or the
+    /// baseline not finite).
     pub without_baseline: usize,
-    /// Their mean λ_x.
-    pub lambda_x: f64,
-    /// Their mean baseline.
-    pub baseline: f64,
+    /// Their mean λ_x (`None` when `participants` is 0).
+    pub lambda_x: Option<f64>,
+    /// Their mean baseline (`None` when `participants` is 0).
+    pub baseline: Option<f64>,
 }
 
 /// The [`BaselineGap`] of the participants with λ_x ≤ its baseline (`None` when every
@@ -337,6 +434,7 @@ pub fn baseline_gap(reports: &[StudyReport]) -> Option<BaselineGap> {
     let with: Vec<_> = short
         .iter()
         .filter_map(|p| p.lambda_x_baseline.map(|b| (p.lambda_x, b)))
+        .filter(|(l, b)| l.is_finite() && b.is_finite())
         .collect();
     if short.is_empty() {
         return None;
@@ -344,23 +442,27 @@ pub fn baseline_gap(reports: &[StudyReport]) -> Option<BaselineGap> {
     Some(BaselineGap {
         participants: with.len(),
         without_baseline: short.len() - with.len(),
-        lambda_x: mean(with.iter().map(|w| w.0)).unwrap_or(f64::NAN),
-        baseline: mean(with.iter().map(|w| w.1)).unwrap_or(f64::NAN),
+        lambda_x: mean(with.iter().map(|w| w.0)),
+        baseline: mean(with.iter().map(|w| w.1)),
     })
 }
 
 impl fmt::Display for BaselineGap {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.participants > 0 {
-            write!(
-                f,
-                "for the {} with λ_x ≤ its baseline: mean λ_x {:.1} % against a mean baseline of {:.1} %",
-                self.participants,
-                100.0 * self.lambda_x,
-                100.0 * self.baseline
-            )?;
-        }
-        match (self.participants, self.without_baseline) {
+        let measured = match (self.lambda_x, self.baseline) {
+            (Some(l), Some(b)) if self.participants > 0 => {
+                write!(
+                    f,
+                    "for the {} with λ_x ≤ its baseline: mean λ_x {:.1} % against a mean baseline of {:.1} %",
+                    self.participants,
+                    100.0 * l,
+                    100.0 * b
+                )?;
+                self.participants
+            }
+            _ => 0,
+        };
+        match (measured, self.without_baseline) {
             (_, 0) => Ok(()),
             (0, k) => write!(f, "{k} without a baseline"),
             (_, k) => write!(f, "; {k} more without a baseline"),
@@ -371,12 +473,14 @@ impl fmt::Display for BaselineGap {
 /// The tested θ's latent cost with a high gain against a low one in one half of the cohort.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GainHalf {
-    /// How many participants tested both a high and a low gain.
+    /// How many participants tested both a high and a low gain (with a finite latent cost).
     pub participants: usize,
-    /// Their mean latent cost of the tested θ with the gain at or above the split.
-    pub high: f64,
-    /// … below it.
-    pub low: f64,
+    /// Their mean latent cost of the tested θ with the gain at or above the split (`None`
+    /// when `participants` is 0).
+    pub high: Option<f64>,
+    /// Their mean latent cost of the tested θ with the gain below the split (`None` when
+    /// `participants` is 0).
+    pub low: Option<f64>,
 }
 
 /// [`GainHalf`] for the shorter and the taller half of the cohort.
@@ -397,8 +501,8 @@ pub struct GainSplit {
 /// The [`GainSplit`] of θ's component `component` (1 = k_s, 2 = k_m): per participant, the
 /// mean latent cost of their tested θ (executed and feasible) with the gain at or above the
 /// middle of its bounds and below it; those means averaged over the participants with both,
-/// in each half of the cohort split at the median height. `None` for another component or an
-/// empty cohort.
+/// in each half of the cohort split at the median height. `None` for another component, an
+/// empty cohort or when no participant in either half tested both a high and a low gain.
 pub fn gain_split(reports: &[StudyReport], component: usize) -> Option<GainSplit> {
     let gain = *[None, Some("k_s"), Some("k_m")].get(component)?.as_ref()?;
     let split = 0.5 * (crate::theta::LOWER[component] + crate::theta::UPPER[component]);
@@ -415,7 +519,7 @@ pub fn gain_split(reports: &[StudyReport], component: usize) -> Option<GainSplit
         for (_, p) in participants(reports).filter(|(_, p)| (p.height_m >= median) == tall) {
             let costs = |high: bool| {
                 mean(p.iterations.iter().filter_map(|it| {
-                    let c = it.latent_cost?;
+                    let c = it.latent_cost.filter(|c| c.is_finite())?;
                     let g = *it.theta.get(component)?;
                     ((g >= split) == high).then_some(c)
                 }))
@@ -426,36 +530,36 @@ pub fn gain_split(reports: &[StudyReport], component: usize) -> Option<GainSplit
         }
         GainHalf {
             participants: pairs.len(),
-            high: mean(pairs.iter().map(|p| p.0)).unwrap_or(f64::NAN),
-            low: mean(pairs.iter().map(|p| p.1)).unwrap_or(f64::NAN),
+            high: mean(pairs.iter().map(|p| p.0)),
+            low: mean(pairs.iter().map(|p| p.1)),
         }
     };
+    let (short, tall) = (half(false), half(true));
+    if short.participants == 0 && tall.participants == 0 {
+        return None;
+    }
     Some(GainSplit {
         gain,
         split,
         median_height_m: median,
-        short: half(false),
-        tall: half(true),
+        short,
+        tall,
     })
 }
 
 impl fmt::Display for GainSplit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let half = |h: &GainHalf| {
-            if h.participants == 0 {
-                return "no participant tested both".to_string();
-            }
-            format!(
-                "{:.3} against {:.3} (Δ {}, {} participants)",
-                h.high,
-                h.low,
-                signed(h.high - h.low, 2),
+        let half = |h: &GainHalf| match (h.high, h.low) {
+            (Some(high), Some(low)) if h.participants > 0 => format!(
+                "{high:.3} against {low:.3} (Δ {}, {} participants)",
+                signed(high - low, 2),
                 h.participants
-            )
+            ),
+            _ => "no participant tested both".to_string(),
         };
         write!(
             f,
-            "mean latent cost of the tested θ with {g} ≥ {s} against {g} < {s} (per participant, then averaged): below the median height {m:.2} m {}; at or above it {}",
+            "mean latent cost of the tested θ with {g} ≥ {s} (high) against {g} < {s} (low), per participant then averaged, Δ = high − low: below the median height {m:.2} m: {}; at or above it: {}",
             half(&self.short),
             half(&self.tall),
             g = self.gain,
@@ -465,46 +569,134 @@ impl fmt::Display for GainSplit {
     }
 }
 
-/// The range of the optimised run lengths `1/τ̄*` against the range of the paces (s).
+/// The range of the optimised run lengths `1/τ̄*` against the range of the paces (s), and how
+/// much the pace weighs in θ*'s cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaceRange {
     /// Shortest and longest `1/τ̄*` (s).
     pub run_s: (f64, f64),
     /// Shortest and longest pace (s).
     pub pace_s: (f64, f64),
+    /// What the pace weighs in the optimised tests' costs (`None` when no participant's cost
+    /// is finite).
+    pub weight: Option<PaceWeight>,
 }
 
-/// The [`PaceRange`] of the cohort (`None` when it is empty).
+/// The pace term of the optimised tests' costs ([`crate::operator::RunCost`]), means over
+/// the participants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaceWeight {
+    /// The mean of [`crate::operator::RunCost::pace_mismatch`], `|ln(T/pace)|` of the run
+    /// with θ*.
+    pub mismatch_mean: f64,
+    /// Its largest value.
+    pub mismatch_max: f64,
+    /// The mean weighted pace term (cost units).
+    pub pace_term: f64,
+    /// The mean total cost of the run with θ* (the sum of its weighted terms).
+    pub total: f64,
+    /// The largest of the other terms by its mean, and that mean (terms merged by name, as
+    /// in [`costlier_terms`]).
+    pub largest: Option<(&'static str, f64)>,
+}
+
+/// The [`PaceRange`] of the cohort (`None` when it is empty); the pace's weight is taken
+/// from the participants whose optimised cost terms are all finite, each split with its
+/// study's model and weights ([`crate::operator::RunCost::weighted_terms`]).
 pub fn pace_range(reports: &[StudyReport]) -> Option<PaceRange> {
-    let ps: Vec<_> = participants(reports).map(|(_, p)| p).collect();
+    let ps: Vec<_> = participants(reports).collect();
+    let mut terms: Vec<(&'static str, f64)> = Vec::new();
+    let (mut mismatch, mut totals) = (Vec::new(), Vec::new());
+    for (r, p) in &ps {
+        let c = &p.optimized_cost;
+        let t = c.weighted_terms(r.operator, &r.weights);
+        if !c.pace_mismatch.is_finite() || t.iter().any(|v| !v.1.is_finite()) {
+            continue;
+        }
+        mismatch.push(c.pace_mismatch);
+        totals.push(t.iter().map(|v| v.1).sum::<f64>());
+        for (name, v) in t {
+            match terms.iter_mut().find(|s| s.0 == name) {
+                Some(s) => s.1 += v,
+                None => terms.push((name, v)),
+            }
+        }
+    }
+    let n = mismatch.len() as f64;
+    let mean_of = |name: &str| terms.iter().find(|t| t.0 == name).map(|t| t.1 / n);
+    let weight = (|| {
+        Some(PaceWeight {
+            mismatch_mean: mean(mismatch.iter().copied())?,
+            mismatch_max: range(mismatch.iter().copied())?.1,
+            pace_term: mean_of("pace")?,
+            total: mean(totals.iter().copied())?,
+            largest: terms
+                .iter()
+                .filter(|t| t.0 != "pace")
+                .map(|t| (t.0, t.1 / n))
+                .max_by(|a, b| a.1.total_cmp(&b.1)),
+        })
+    })();
     Some(PaceRange {
         run_s: range(
             ps.iter()
-                .filter_map(|p| p.theta_star.first().map(|t| 1.0 / t)),
+                .filter_map(|(_, p)| p.theta_star.first().map(|t| 1.0 / t))
+                .filter(|t| t.is_finite()),
         )?,
-        pace_s: range(ps.iter().map(|p| p.pace_s))?,
+        pace_s: range(ps.iter().map(|(_, p)| p.pace_s).filter(|t| t.is_finite()))?,
+        weight,
     })
 }
 
 impl fmt::Display for PaceRange {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (r, p) = (self.run_s, self.pace_s);
+        let (wr, wp) = ((r.1 - r.0).round(), (p.1 - p.0).round());
+        let compared = if wr < wp {
+            "narrower than"
+        } else if wr > wp {
+            "wider than"
+        } else {
+            "as wide as"
+        };
         write!(
             f,
-            "1/τ̄* spans {:.0}–{:.0} s ({:.0} s) while the paces span {:.0}–{:.0} s ({:.0} s)",
-            r.0,
-            r.1,
-            r.1 - r.0,
-            p.0,
-            p.1,
-            p.1 - p.0
-        )
+            "1/τ̄* spans {:.0}–{:.0} s ({wr:.0} s), {compared} the paces' {:.0}–{:.0} s ({wp:.0} s)",
+            r.0, r.1, p.0, p.1
+        )?;
+        let Some(w) = self.weight else {
+            return Ok(());
+        };
+        let share = |v: f64| {
+            if w.total > 0.0 {
+                format!(" ({:.0} %)", 100.0 * v / w.total)
+            } else {
+                String::new()
+            }
+        };
+        write!(
+            f,
+            "; with θ* |ln(T/pace)| is {:.2} on average (at most {:.2}), the weighted pace term {:.2} of a mean cost of {:.2}{}",
+            w.mismatch_mean,
+            w.mismatch_max,
+            w.pace_term,
+            w.total,
+            share(w.pace_term)
+        )?;
+        match w.largest {
+            Some((name, v)) => write!(f, " against {name} {v:.2}{}", share(v)),
+            None => Ok(()),
+        }
     }
 }
 
 /// The executed runs stopped at a limit, counted by what was broken.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct StoppedKinds(pub Vec<(&'static str, usize)>);
+pub struct StoppedKinds(
+    /// Each limit's name (`joint speed`, `ik branch jump`, …) and how many executed runs it
+    /// stopped, the most frequent first.
+    pub Vec<(&'static str, usize)>,
+);
 
 /// The [`StoppedKinds`] of the cohort's executed runs (`None` when none was stopped).
 pub fn stopped_kinds(reports: &[StudyReport]) -> Option<StoppedKinds> {
@@ -533,11 +725,7 @@ pub fn stopped_kinds(reports: &[StudyReport]) -> Option<StoppedKinds> {
 impl fmt::Display for StoppedKinds {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let parts: Vec<_> = self.0.iter().map(|(k, n)| format!("{k} {n}")).collect();
-        write!(
-            f,
-            "the stopped runs by the limit reached: {}",
-            parts.join(", ")
-        )
+        write!(f, "by the limit reached: {}", parts.join(", "))
     }
 }
 
@@ -687,30 +875,84 @@ pub(crate) mod tests {
         p.opt_t = t.to_vec();
         p.opt_z = z.to_vec();
         let q = participant("Q", 1.9);
-        let s = lambda_z_halves(&[study(vec![p, q])]).unwrap();
-        assert_eq!(s.participants, 1);
-        assert_eq!(s.optimized, h);
-        assert_eq!((s.static_.sigma_m, s.static_.step_m), (0.0, 0.0));
+        let s = lambda_z_halves(&[study(vec![p.clone(), q])]).unwrap();
+        assert_eq!((s.participants, s.without_trace), (1, 0));
+        let (o, st) = s.means.unwrap();
+        assert_eq!(o, h);
+        assert_eq!((st.sigma_m, st.step_m), (0.0, 0.0));
         assert!(s.to_string().contains("−0.300 m with θ*"), "{s}");
+        // A flat static trace steps by nothing: an unsigned zero.
+        assert!(s.to_string().ends_with(" 0.000 m static"), "{s}");
         assert_eq!(halves_spread(&t, &z[1..]), None);
         assert_eq!(halves_spread(&[1.0], &[1.0]), None);
+        assert_eq!(halves_spread(&[1.0, 1.0], &[1.0, 2.0]), None);
+        let mut nan_t = t;
+        nan_t[7] = f64::NAN;
+        assert_eq!(halves_spread(&nan_t, &z), None);
+    }
+
+    /// A participant recorded with a single sample (`t1 == t0`) and one with traces of
+    /// different lengths: left out and counted, the others' figures kept.
+    #[test]
+    fn a_participant_without_a_usable_trace_is_counted_not_fatal() {
+        let mut p = participant("P", 1.6);
+        (
+            p.lambda_z,
+            p.xi.optimized.max,
+            p.xi.optimized.frac_at_or_above_1,
+        ) = (-0.1, 1.2, 0.1);
+        p.opt_xi[2] = 1.2;
+        let mut single = p.clone();
+        single.id = "S".into();
+        (single.opt_t, single.opt_z, single.opt_xi) = (vec![3.0], vec![0.4], vec![1.2]);
+        let mut short = p.clone();
+        short.id = "M".into();
+        short.static_z.pop();
+        short.opt_xi.pop();
+        let reports = [study(vec![p, single, short])];
+        let h = lambda_z_halves(&reports).unwrap();
+        assert_eq!((h.participants, h.without_trace), (1, 2), "{h:?}");
+        assert!(h.means.is_some());
+        assert!(
+            h.to_string().ends_with("; 2 more without a usable trace"),
+            "{h}"
+        );
+        let e = overhead_excursions(&reports).unwrap();
+        assert_eq!((e.participants, e.without_trace), (1, 2), "{e:?}");
+        assert!(
+            (e.figures.unwrap().peak_at_mean - 2.0 / 9.0).abs() < 1e-12,
+            "{e:?}"
+        );
+        let alone = [study(vec![reports[0].participants[1].clone()])];
+        let e = overhead_excursions(&alone).unwrap();
+        assert_eq!((e.participants, e.without_trace, e.figures), (0, 1, None));
+        assert_eq!(e.to_string(), "1 with ξ_opt ≥ 1, none with a usable trace");
+        let h = lambda_z_halves(&alone).unwrap();
+        assert_eq!(h.to_string(), "1 with λ_z ≤ 0, none with a usable trace");
+        for line in [e.to_string(), h.to_string()] {
+            assert!(!line.contains("NaN"), "{line}");
+        }
     }
 
     #[test]
     fn a_brief_excursion_is_told_from_a_run_spent_overhead() {
         let mut p = participant("P", 1.6);
-        p.xi.optimized.max = 1.2;
+        (p.xi.optimized.max, p.xi.optimized.frac_at_or_above_1) = (1.2, 0.1);
         p.opt_xi = vec![0.8, 0.8, 1.2, 0.8, 0.8, 0.8, 0.8, 0.8, 0.8, 0.8];
         let e = overhead_excursions(&[study(vec![p, participant("Q", 1.9)])]).unwrap();
-        assert_eq!(e.participants, 1);
-        assert!((e.share_mean - 0.1).abs() < 1e-12, "{e:?}");
+        assert_eq!((e.participants, e.without_trace), (1, 0));
+        let fig = e.figures.unwrap();
+        assert!((fig.share_mean - 0.1).abs() < 1e-12, "{e:?}");
         // t = 2 of 0 … 9.
-        assert!((e.peak_at_mean - 2.0 / 9.0).abs() < 1e-12, "{e:?}");
+        assert!((fig.peak_at_mean - 2.0 / 9.0).abs() < 1e-12, "{e:?}");
         let mut q = participant("R", 1.6);
-        q.xi.optimized.max = 1.1;
+        (q.xi.optimized.max, q.xi.optimized.frac_at_or_above_1) = (1.1, 1.0);
         q.opt_xi = vec![1.05, 1.05, 1.05, 1.05, 1.05, 1.05, 1.05, 1.05, 1.05, 1.1];
-        let e = overhead_excursions(&[study(vec![q])]).unwrap();
-        assert_eq!((e.share_mean, e.peak_at), (1.0, (1.0, 1.0)));
+        let fig = overhead_excursions(&[study(vec![q])])
+            .unwrap()
+            .figures
+            .unwrap();
+        assert_eq!((fig.share_mean, fig.peak_at), (1.0, (1.0, 1.0)));
     }
 
     #[test]
@@ -721,7 +963,13 @@ pub(crate) mod tests {
         (q.lambda_x_baseline, q.lambda_x_excess) = (None, None);
         let g = baseline_gap(&[study(vec![p.clone(), q, participant("R", 1.9)])]).unwrap();
         assert_eq!((g.participants, g.without_baseline), (1, 1));
-        assert_eq!((g.lambda_x, g.baseline), (0.4, 0.6));
+        assert_eq!((g.lambda_x, g.baseline), (Some(0.4), Some(0.6)));
+        let mut nan = participant("N", 1.6);
+        (nan.lambda_x_baseline, nan.lambda_x_excess) = (Some(f64::NAN), None);
+        let g = baseline_gap(&[study(vec![nan])]).unwrap();
+        assert_eq!((g.participants, g.without_baseline), (0, 1));
+        assert_eq!((g.lambda_x, g.baseline), (None, None));
+        assert_eq!(g.to_string(), "1 without a baseline");
         assert!(baseline_gap(&[study(vec![participant("R", 1.9)])]).is_none());
 
         // The short one gains 0.5 from k_m ≥ 1.25, the tall one 0.2.
@@ -743,28 +991,62 @@ pub(crate) mod tests {
         assert!((s.median_height_m - 1.75).abs() < 1e-12, "{s:?}");
         assert_eq!(
             (s.short.participants, s.short.high, s.short.low),
-            (1, 4.0, 4.5)
+            (1, Some(4.0), Some(4.5))
         );
         assert_eq!(
             (s.tall.participants, s.tall.high, s.tall.low),
-            (1, 3.4, 3.6)
+            (1, Some(3.4), Some(3.6))
         );
-        assert!(s.to_string().contains("Δ −0.50"), "{s}");
-        // Every k_s is 0.5, the middle: nobody tested a low one.
-        let ks = gain_split(&reports, 1).unwrap();
-        assert_eq!(ks.short.participants, 0);
+        let line = s.to_string();
         assert!(
-            ks.to_string().contains("no participant tested both"),
-            "{ks}"
+            line.contains(
+                "Δ = high − low: below the median height 1.75 m: 4.000 against 4.500 (Δ −0.50"
+            ),
+            "{line}"
         );
+        // Every k_s is 0.5, the middle: nobody tested a low one, in either half.
+        assert!(gain_split(&reports, 1).is_none());
         assert!(gain_split(&reports, 0).is_none() && gain_split(&[], 2).is_none());
+        // Only the taller half tested both.
+        let mut one = reports.clone();
+        one[0].participants[0].iterations.truncate(1);
+        let s = gain_split(&one, 2).unwrap();
+        assert_eq!((s.short.participants, s.short.high), (0, None));
+        assert!(
+            s.to_string()
+                .contains("1.75 m: no participant tested both; at or above it: 3.400"),
+            "{s}"
+        );
         let r = pace_range(&reports).unwrap();
         assert!(
             (r.run_s.0 - 20.0).abs() < 1e-9 && (r.run_s.1 - 25.0).abs() < 1e-9,
             "{r:?}"
         );
         assert_eq!(r.pace_s, (20.0, 30.0));
-        assert!(r.to_string().contains("20–25 s (5 s)"), "{r}");
+        // θ*'s cost is `cost(0.8, 0.5)` for both: the pace term 0.6 × 0.1 of a total of
+        // 0.5 + 0.4 + 4 × 0.3 + 3 × 0.2 + 0.06, whose largest term is the dispersion.
+        let w = r.weight.unwrap();
+        let total = 0.5 + 0.4 + 4.0 * 0.3 + 3.0 * 0.2 + 0.6 * 0.1;
+        assert!((w.mismatch_mean - 0.1).abs() < 1e-12 && (w.mismatch_max - 0.1).abs() < 1e-12);
+        assert!(
+            (w.pace_term - 0.06).abs() < 1e-12 && (w.total - total).abs() < 1e-12,
+            "{w:?}"
+        );
+        assert_eq!(w.largest.map(|l| l.0), Some("dispersion"));
+        let line = r.to_string();
+        assert!(
+            line.contains("20–25 s (5 s), narrower than the paces' 20–30 s (10 s)"),
+            "{line}"
+        );
+        assert!(line.contains("the weighted pace term 0.06 of a mean cost of 2.76 (2 %) against dispersion 1.20 (43 %)"), "{line}");
+        // Paces all alike: the run lengths spread wider than they do.
+        let mut same = reports.clone();
+        same[0].participants[1].pace_s = 20.0;
+        let line = pace_range(&same).unwrap().to_string();
+        assert!(
+            line.contains("(5 s), wider than the paces' 20–20 s (0 s)"),
+            "{line}"
+        );
         assert!(stopped_kinds(&reports).is_none());
     }
 
@@ -794,10 +1076,22 @@ pub(crate) mod tests {
         ];
         let k = stopped_kinds(&[study(vec![p])]).unwrap();
         assert_eq!(k.0, vec![("ik branch jump", 2), ("joint speed", 1)]);
-        assert!(
-            k.to_string().ends_with("ik branch jump 2, joint speed 1"),
-            "{k}"
+        assert_eq!(
+            k.to_string(),
+            "by the limit reached: ik branch jump 2, joint speed 1"
         );
+    }
+
+    #[test]
+    fn a_value_that_rounds_to_zero_has_no_sign() {
+        assert_eq!(signed(-0.0004, 3), "0.000");
+        assert_eq!(signed(-0.004, 2), "0.00");
+        assert_eq!(signed(0.0, 2), "0.00");
+        assert_eq!(signed(-0.0, 2), "0.00");
+        assert_eq!(signed(-0.006, 2), "−0.01");
+        assert_eq!(signed(0.006, 2), "+0.01");
+        assert_eq!(signed(-1.26, 1), "−1.3");
+        assert_eq!(signed(f64::NAN, 2), "n/a");
     }
 
     proptest! {
