@@ -194,96 +194,99 @@ pub fn findings(reports: &[StudyReport]) -> Vec<Finding> {
         }
     }
     let fmt_corr = |c: Option<f64>| c.map_or_else(|| "n/a".to_string(), |c| format!("{c:+.2}"));
-    let mut findings = vec![
-        Finding {
-            finding: "λ_x > 0 beyond its baseline (the static trace against itself)",
-            paper: "λ_x 29–73 %, > 0 for all 15 (no baseline reported)",
-            criterion: "≥ 70 % of participants",
-            cohort: share(excess),
-            reproduced: at_least(excess, 0.7),
-            explanation: None,
-        },
-        Finding {
-            finding: "λ_z > 0",
-            paper: "13 of 15, mean ≈ +31 %",
-            criterion: "≥ 70 % of participants",
-            cohort: format!("{}, mean {:+.1} %", share(lz), 100.0 * lz_mean),
-            reproduced: at_least(lz, 0.7),
-            explanation: None,
-        },
-        Finding {
-            finding: "ξ_opt < 1 (hand below the shoulder in the optimised test)",
-            paper: "14 of 15",
-            criterion: "≥ 70 % of participants",
-            cohort: share(xi),
-            reproduced: at_least(xi, 0.7),
-            explanation: None,
-        },
-        Finding {
-            finding: "short participants pick high k_m",
-            paper: "shoulder below the piece: high k_m; tall: k_m ≈ 1",
-            criterion: "corr(height, k_m*) ≤ −0.4",
-            cohort: format!("corr = {}", fmt_corr(c_km)),
-            reproduced: c_km.map(|c| c <= -0.4),
-            explanation: None,
-        },
-        Finding {
-            finding: "short participants pick high k_s",
-            paper: "shoulder below the piece: high k_s",
-            criterion: "corr(height, k_s*) ≤ −0.4",
-            cohort: format!("corr = {}", fmt_corr(c_ks)),
-            reproduced: c_ks.map(|c| c <= -0.4),
-            explanation: None,
-        },
-        Finding {
-            finding: "the run length 1/τ̄* follows each participant's pace",
-            paper: "≈ 14 to ≈ 50 s, each by their own pace",
-            criterion: "corr(pace, 1/τ̄*) ≥ 0.4",
-            cohort: format!("1/τ̄* {t_lo:.0}–{t_hi:.0} s, corr = {}", fmt_corr(c_t)),
-            reproduced: c_t.map(|c| c >= 0.4),
-            explanation: None,
-        },
-        Finding {
-            finding: "the robot helps: θ* no worse than the static test",
-            paper: "yes (all participants)",
-            criterion: "latent cost θ* ≤ static for every participant",
-            cohort: share(helps),
-            reproduced: (n > 0).then_some(helps == n),
-            explanation: None,
-        },
-        Finding {
-            finding: "runs stopped at a limit",
-            paper: "1 of 225 (0.4 %)",
-            criterion: "≤ 2 % of the executed runs",
-            cohort: format!(
-                "{stopped} of {executed} ({:.1} %)",
-                100.0 * stopped as f64 / executed.max(1) as f64
-            ),
-            reproduced: (executed > 0).then_some(stopped as f64 <= 0.02 * executed as f64),
-            explanation: None,
-        },
-    ];
-    type Why = fn(&[StudyReport]) -> Option<String>;
-    let why: [Why; 8] = [
-        |r| explain::baseline_gap(r).map(|e| e.to_string()),
-        |r| explain::lambda_z_halves(r).map(|e| e.to_string()),
-        |r| explain::overhead_excursions(r).map(|e| e.to_string()),
-        |r| explain::gain_split(r, 2).map(|e| e.to_string()),
-        |r| explain::gain_split(r, 1).map(|e| e.to_string()),
-        |r| explain::pace_range(r).map(|e| e.to_string()),
-        |r| explain::costlier_terms(r).map(|e| e.to_string()),
-        |r| explain::stopped_kinds(r).map(|e| e.to_string()),
-    ];
-    for (f, why) in findings.iter_mut().zip(why) {
-        if f.reproduced == Some(false) {
-            f.explanation = why(reports);
-        }
+    // Each finding's line of why is computed with it, only when it is not reproduced.
+    fn why<T: std::fmt::Display>(
+        reproduced: Option<bool>,
+        explain: impl FnOnce() -> Option<T>,
+    ) -> Option<String> {
+        (reproduced == Some(false))
+            .then(explain)
+            .flatten()
+            .map(|e| e.to_string())
     }
+    let r = reports;
+    let mut findings = Vec::new();
+    let reproduced = at_least(excess, 0.7);
+    findings.push(Finding {
+        finding: "λ_x > 0 beyond its baseline (the static trace against itself)",
+        paper: "λ_x 29–73 %, > 0 for all 15 (no baseline reported)",
+        criterion: "≥ 70 % of participants",
+        cohort: share(excess),
+        reproduced,
+        explanation: why(reproduced, || explain::baseline_gap(r)),
+    });
+    let reproduced = at_least(lz, 0.7);
+    findings.push(Finding {
+        finding: "λ_z > 0",
+        paper: "13 of 15, mean ≈ +31 %",
+        criterion: "≥ 70 % of participants",
+        cohort: format!("{}, mean {:+.1} %", share(lz), 100.0 * lz_mean),
+        reproduced,
+        explanation: why(reproduced, || explain::lambda_z_halves(r)),
+    });
+    let reproduced = at_least(xi, 0.7);
+    findings.push(Finding {
+        finding: "ξ_opt < 1 (hand below the shoulder in the optimised test)",
+        paper: "14 of 15",
+        criterion: "≥ 70 % of participants",
+        cohort: share(xi),
+        reproduced,
+        explanation: why(reproduced, || explain::overhead_excursions(r)),
+    });
+    let reproduced = c_km.map(|c| c <= -0.4);
+    findings.push(Finding {
+        finding: "short participants pick high k_m",
+        paper: "shoulder below the piece: high k_m; tall: k_m ≈ 1",
+        criterion: "corr(height, k_m*) ≤ −0.4",
+        cohort: format!("corr = {}", fmt_corr(c_km)),
+        reproduced,
+        explanation: why(reproduced, || explain::gain_split(r, 2)),
+    });
+    let reproduced = c_ks.map(|c| c <= -0.4);
+    findings.push(Finding {
+        finding: "short participants pick high k_s",
+        paper: "shoulder below the piece: high k_s",
+        criterion: "corr(height, k_s*) ≤ −0.4",
+        cohort: format!("corr = {}", fmt_corr(c_ks)),
+        reproduced,
+        explanation: why(reproduced, || explain::gain_split(r, 1)),
+    });
+    let reproduced = c_t.map(|c| c >= 0.4);
+    findings.push(Finding {
+        finding: "the run length 1/τ̄* follows each participant's pace",
+        paper: "≈ 14 to ≈ 50 s, each by their own pace",
+        criterion: "corr(pace, 1/τ̄*) ≥ 0.4",
+        cohort: format!("1/τ̄* {t_lo:.0}–{t_hi:.0} s, corr = {}", fmt_corr(c_t)),
+        reproduced,
+        explanation: why(reproduced, || explain::pace_range(r)),
+    });
+    let reproduced = (n > 0).then_some(helps == n);
+    findings.push(Finding {
+        finding: "the robot helps: θ* no worse than the static test",
+        paper: "yes (all participants)",
+        criterion: "latent cost θ* ≤ static for every participant",
+        cohort: share(helps),
+        reproduced,
+        explanation: why(reproduced, || explain::costlier_terms(r)),
+    });
+    let reproduced = (executed > 0).then_some(stopped as f64 <= 0.02 * executed as f64);
+    findings.push(Finding {
+        finding: "runs stopped at a limit",
+        paper: "1 of 225 (0.4 %)",
+        criterion: "≤ 2 % of the executed runs",
+        cohort: format!(
+            "{stopped} of {executed} ({:.1} %)",
+            100.0 * stopped as f64 / executed.max(1) as f64
+        ),
+        reproduced,
+        explanation: why(reproduced, || explain::stopped_kinds(r)),
+    });
     findings
 }
 
 /// The findings as a markdown table, then, for those not reproduced, what the runs show of
-/// why ([`Finding::explanation`]), one line each.
+/// why ([`Finding::explanation`]), one line each (an explanation on a finding that is
+/// reproduced or cannot be judged is not shown).
 pub fn findings_table(findings: &[Finding]) -> String {
     let mut s =
         String::from("| finding | paper | criterion | this cohort | |\n|---|---|---|---|---|\n");
@@ -301,6 +304,7 @@ pub fn findings_table(findings: &[Finding]) -> String {
     }
     let why: Vec<_> = findings
         .iter()
+        .filter(|f| f.reproduced == Some(false))
         .filter_map(|f| Some((f.finding, f.explanation.as_ref()?)))
         .collect();
     if !why.is_empty() {
@@ -359,6 +363,53 @@ mod tests {
             tail.contains("- the robot helps") && !tail.contains("- λ_z"),
             "{tail}"
         );
+    }
+
+    /// Each finding's explanation is the one of its own measure, whatever the order.
+    #[test]
+    fn each_explanation_belongs_to_its_finding() {
+        use crate::explain::tests::{participant, study};
+        let mut p = participant("P1", 1.6);
+        (p.lambda_x_baseline, p.lambda_x_excess) = (Some(0.6), Some(-0.1));
+        p.lambda_z = -0.2;
+        p.xi.optimized.max = 1.2;
+        let f = findings(&[study(vec![
+            p,
+            participant("P2", 1.7),
+            participant("P3", 1.9),
+        ])]);
+        for (name, marker) in [
+            ("λ_x > 0 beyond", "λ_x ≤ its baseline"),
+            ("λ_z > 0", "λ_z ≤ 0"),
+            ("ξ_opt < 1", "ξ_opt ≥ 1"),
+        ] {
+            let x = f.iter().find(|x| x.finding.starts_with(name)).unwrap();
+            assert_eq!(x.reproduced, Some(false), "{x:?}");
+            let e = x.explanation.as_deref().unwrap();
+            assert!(e.contains(marker), "{name}: {e}");
+        }
+    }
+
+    #[test]
+    fn an_explanation_on_a_finding_reproduced_is_not_shown() {
+        let f = Finding {
+            finding: "F",
+            paper: "p",
+            criterion: "c",
+            cohort: "x".into(),
+            reproduced: Some(true),
+            explanation: Some("stale".into()),
+        };
+        let table = findings_table(std::slice::from_ref(&f));
+        assert!(
+            !table.contains("stale") && !table.contains("Why not"),
+            "{table}"
+        );
+        let not = Finding {
+            reproduced: Some(false),
+            ..f
+        };
+        assert!(findings_table(&[not]).contains("- F: stale."));
     }
 
     #[test]

@@ -176,17 +176,40 @@ fn a_cohort_file_runs_and_the_report_ends_with_the_findings() {
         })
         .collect();
     assert_eq!(rows.len(), 8, "{tail}");
-    for (finding, verdict) in rows {
+    // What each finding's own line of why measures, in the table's order.
+    let markers: [&[&str]; 8] = [
+        &["λ_x ≤ its baseline", "without a baseline"],
+        &["λ_z ≤ 0"],
+        &["ξ_opt ≥ 1"],
+        &["k_m ≥ 1.25"],
+        &["k_s ≥ 0.5"],
+        &["1/τ̄* spans"],
+        &["θ* − static"],
+        &["by the limit reached"],
+    ];
+    for ((finding, verdict), marker) in rows.into_iter().zip(markers) {
         let line = format!("\n- {finding}: ");
         let not = verdict.starts_with("not reproduced");
         assert_eq!(tail.contains(&line), not, "{finding} ({verdict}): {tail}");
         assert_eq!(stdout.contains(&line), not, "{finding}: {stdout}");
+        if let Some(at) = tail.find(&line) {
+            let why = tail[at + line.len()..].lines().next().unwrap();
+            assert!(marker.iter().any(|m| why.contains(m)), "{finding}: {why}");
+        }
     }
+    assert!(
+        !md.contains("NaN") && !stdout.contains("NaN"),
+        "{md}\n{stdout}"
+    );
     let json = |d: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(tmp.path().join(d).join("report.json")).unwrap())
             .unwrap()
     };
     let a = json("a");
+    assert!(a["operator"].is_string(), "{}", a["operator"]);
+    for w in ["unpainted", "pace"] {
+        assert!(a["weights"][w].as_f64().is_some(), "{}", a["weights"]);
+    }
     for p in a["participants"].as_array().unwrap() {
         let (lx, b, e) = (
             p["lambda_x"].as_f64().unwrap(),
