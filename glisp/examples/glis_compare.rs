@@ -232,7 +232,7 @@ fn problems() -> Vec<Problem> {
 }
 
 /// Knobs for choosing the PSO termination by benchmark: `GLIS_PSO_ITERS`, `GLIS_PSO_STALL`,
-/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_MINFUNC` (pyswarm's rule, × ΔĴ), `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1), `GLIS_DIVERSIFY` (`AFTER,RADIUS[,UNTIL]`), `GLIS_RESTART` (`AFTER,NEAR,RADIUS`), `GLIS_SCALE_DELTA` (`M`: C-GLISp's scaled exploration when the budget exceeds `M`; 0 for every budget), `GLIS_LAMBDA`, `GLIS_DELTA_E`, `GLIS_THREADS`, `GLIS_LHS`.
+/// `GLIS_PSO_PARTICLES`, `GLIS_PSO_MINFUNC` (pyswarm's rule, × ΔĴ), `GLIS_PSO_POLISH` (0/1), `GLIS_RECALIBRATE` (0/1), `GLIS_DIVERSIFY` (`AFTER,RADIUS[,UNTIL]`), `GLIS_RESTART` (`AFTER,NEAR,RADIUS[,axes]`), `GLIS_SCALE_DELTA` (`M`: C-GLISp's scaled exploration when the budget exceeds `M`; 0 for every budget), `GLIS_LAMBDA`, `GLIS_DELTA_E`, `GLIS_THREADS`, `GLIS_LHS`.
 fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
     let var = |k: &str| std::env::var(k).ok();
     if let Some(v) = var("GLIS_PSO_ITERS") {
@@ -275,15 +275,18 @@ fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
         s.scale_delta = s.budget > v.parse::<usize>()?;
     }
     if let Some(v) = var("GLIS_RESTART") {
-        // "AFTER,NEAR,RADIUS", e.g. "1,0.01,0.25"
+        // "AFTER,NEAR,RADIUS[,axes]", e.g. "1,0.01,0.25" or "1,0.01,0.25,axes"
         let w: Vec<&str> = v.split(',').collect();
-        let [after, near, radius] = w[..] else {
-            return Err("GLIS_RESTART=AFTER,NEAR,RADIUS".into());
+        let (&[after, near, radius], axes) = match w[..] {
+            [a, n, r] => (&[a, n, r], false),
+            [a, n, r, "axes"] => (&[a, n, r], true),
+            _ => return Err("GLIS_RESTART=AFTER,NEAR,RADIUS[,axes]".into()),
         };
         s.restart = Some(glis::Restart {
             after: after.parse()?,
             near: near.parse()?,
             radius: radius.parse()?,
+            along_axes: axes,
         });
     }
     if let Some(v) = var("GLIS_DIVERSIFY") {

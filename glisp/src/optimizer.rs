@@ -447,6 +447,14 @@ impl Glisp {
                 .map(|rho| (rho, None)),
         };
         let mut ev = Evaluator::new(&acq, dim);
+        if let (Some((rho, Some(b))), Some(true)) =
+            (avoid, st.restart.as_ref().map(|r| r.along_axes))
+        {
+            let x = axis_candidate(&mut ev, &xs[b], rho, st.penalty, &pso_settings, rng);
+            if far(&x) && known.check(&x)? {
+                return Ok(x);
+            }
+        }
         const ATTEMPTS: usize = 5;
         for _ in 0..ATTEMPTS {
             let (x, _, _) = match avoid {
@@ -725,6 +733,39 @@ impl Glisp {
         let state: GlispState = serde_json::from_value(v)?;
         Self::from_state(state)
     }
+}
+
+/// [`crate::Restart::along_axes`]: the best, by the acquisition, of the minimisers on the `d`
+/// lines through `c` parallel to the axes, each at least `rho` from `c` (the same penalty on
+/// the squared shortfall as the ball's rule; one swarm per line, in the order of the axes).
+fn axis_candidate(
+    ev: &mut Evaluator<'_>,
+    c: &[f64],
+    rho: f64,
+    penalty: f64,
+    pso_settings: &crate::PsoSettings,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    let rho2 = rho * rho;
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for i in 0..c.len() {
+        let mut y = c.to_vec();
+        let value = |t: f64, y: &mut [f64], ev: &mut Evaluator<'_>| {
+            y[i] = t;
+            ev.eval(y) + penalty * (rho2 - (t - c[i]).powi(2)).max(0.0)
+        };
+        let (t, _, _) = pso::minimize(
+            pso::OneAtATime(|t: &[f64]| value(t[0], &mut y, ev)),
+            1,
+            pso_settings,
+            rng,
+        );
+        let a = value(t[0], &mut y, ev);
+        if best.as_ref().is_none_or(|(v, _)| a < *v) {
+            best = Some((a, y));
+        }
+    }
+    best.map_or_else(|| c.to_vec(), |(_, y)| y)
 }
 
 fn inconsistent(field: &'static str, reason: String) -> GlispError {

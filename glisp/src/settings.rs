@@ -191,10 +191,17 @@ pub(crate) fn sample_spacing(n: usize, dim: usize) -> f64 {
 /// squared shortfall, with the known constraints' weight; the other samples are not
 /// excluded). It takes precedence over [`Settings::diversify`] on the steps it triggers.
 ///
+/// With `along_axes`, the restarting candidate instead changes one coordinate of `θ*` only:
+/// the acquisition is minimised on each of the `d` lines through `θ*` parallel to a coordinate
+/// axis, among the points of the line at least `radius · s` from `θ*`, and the best of the `d`
+/// minimisers is taken (as LineBO's coordinate lines through the best point: Kirschner et al.,
+/// *Adaptive and Safe Bayesian Optimization in High Dimensions via One-Dimensional Subspaces*,
+/// ICML 2019). If that point is infeasible or too near a sample, the ball's rule applies.
+///
 /// # Examples
 /// ```
 /// use glis::{Restart, Settings};
-/// let r = Restart { after: 1, near: 0.01, radius: 0.25 };
+/// let r = Restart { after: 1, near: 0.01, radius: 0.25, along_axes: false };
 /// let s = Settings { restart: Some(r.clone()), ..Default::default() };
 /// assert!(s.validate(4).is_ok());
 /// assert!(Settings::default().restart.is_none());
@@ -210,6 +217,10 @@ pub struct Restart {
     /// The distance the restarting candidate keeps from `θ*`, as a fraction of the sample
     /// spacing, in `(0, 1]`.
     pub radius: f64,
+    /// Move one coordinate of `θ*` only (default false; not serialised when false, so states
+    /// with the three fields above are unchanged).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub along_axes: bool,
 }
 
 /// Settings of [`crate::Glisp`]. `Default` gives the paper's values (Table I) and the

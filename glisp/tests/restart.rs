@@ -43,6 +43,7 @@ fn run(restart: Option<Restart>, seed: u64) -> (Vec<(bool, f64, f64)>, Vec<Vec<u
         after: 1,
         near: 0.01,
         radius: 0.25,
+        along_axes: false,
     });
     while !g.is_done() {
         let n = g.samples().len();
@@ -72,6 +73,7 @@ fn after_near_copies_the_candidate_keeps_the_radius_from_the_best() {
         after: 1,
         near: 0.05,
         radius: 0.5,
+        along_axes: false,
     };
     let mut restarts = 0;
     for seed in 0..4 {
@@ -107,6 +109,7 @@ fn rejected_settings_name_the_field() {
         after: 1,
         near: 0.01,
         radius: 0.25,
+        along_axes: false,
     };
     for (bad, field) in [
         (
@@ -188,6 +191,7 @@ fn off_by_default_absent_from_default_states_and_resumable() {
         after: 1,
         near: 0.05,
         radius: 0.5,
+        along_axes: false,
     };
     let g = Glisp::new(b, settings(Some(r.clone()), 0)).unwrap();
     let loaded = Glisp::from_json(&g.to_json().unwrap()).unwrap();
@@ -210,4 +214,84 @@ fn off_by_default_absent_from_default_states_and_resumable() {
         }
         assert_eq!(a, bits, "resumed at {cut} samples");
     }
+}
+
+/// Per restarting step of a 3-D run on the bowl: how many coordinates of the candidate differ
+/// from `θ*`'s (scaled, bit for bit), the largest change, and `radius · s`.
+fn axis_steps(along_axes: bool, seed: u64) -> Vec<(usize, f64, f64)> {
+    let r = Restart {
+        after: 1,
+        near: 0.05,
+        radius: 0.5,
+        along_axes,
+    };
+    let b = Bounds::new(vec![-1.0; 3], vec![1.0; 3]).unwrap();
+    let mut g = Glisp::new(b, settings(Some(r.clone()), seed)).unwrap();
+    let mut out = Vec::new();
+    while !g.is_done() {
+        let n = g.samples().len();
+        let best = g.best_index().map(|i| g.samples()[i].scaled.clone());
+        let q = g.ask().unwrap();
+        if q.phase == glis::Phase::Active {
+            let best = best.unwrap();
+            let s = spacing(n, 3);
+            let last = &g.samples()[n - 1];
+            let creeping =
+                last.phase == glis::Phase::Active && dist(&last.scaled, &best) <= r.near * s;
+            if creeping {
+                let x = &g.samples()[n].scaled;
+                let moved = x
+                    .iter()
+                    .zip(&best)
+                    .filter(|(a, b)| a.to_bits() != b.to_bits())
+                    .count();
+                let step = x
+                    .iter()
+                    .zip(&best)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                out.push((moved, step, r.radius * s));
+            }
+        }
+        let pref = Preference::from_values(bowl(&q.candidate), bowl(&q.incumbent), 1e-4);
+        g.tell(Answer::new(pref)).unwrap();
+    }
+    out
+}
+
+#[test]
+fn along_axes_the_restart_moves_one_coordinate_of_the_best() {
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    for seed in 0..4 {
+        on.extend(axis_steps(true, seed));
+        off.extend(axis_steps(false, seed));
+    }
+    assert!(on.len() >= 3, "the rule never triggered ({})", on.len());
+    for &(moved, step, rho) in &on {
+        assert_eq!(moved, 1, "{on:?}");
+        assert!(step >= 0.99 * rho, "{step} < {rho}");
+    }
+    // The ball's rule moves several coordinates at once on such steps.
+    assert!(off.iter().any(|&(moved, _, _)| moved > 1), "{off:?}");
+}
+
+#[test]
+fn along_axes_is_absent_from_states_when_off_and_resumed_when_on() {
+    let b = Bounds::new(vec![0.0; 2], vec![1.0; 2]).unwrap();
+    let r = Restart {
+        after: 1,
+        near: 0.01,
+        radius: 0.25,
+        along_axes: false,
+    };
+    let g = Glisp::new(b.clone(), settings(Some(r.clone()), 0)).unwrap();
+    let json = g.to_json().unwrap();
+    assert!(json.contains("restart") && !json.contains("along_axes"));
+    let on = Restart {
+        along_axes: true,
+        ..r
+    };
+    let g = Glisp::new(b, settings(Some(on.clone()), 0)).unwrap();
+    let loaded = Glisp::from_json(&g.to_json().unwrap()).unwrap();
+    assert_eq!(loaded.settings().restart, Some(on));
 }
