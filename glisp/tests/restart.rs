@@ -293,5 +293,27 @@ fn along_axes_is_absent_from_states_when_off_and_resumed_when_on() {
     };
     let g = Glisp::new(b, settings(Some(on.clone()), 0)).unwrap();
     let loaded = Glisp::from_json(&g.to_json().unwrap()).unwrap();
-    assert_eq!(loaded.settings().restart, Some(on));
+    assert_eq!(loaded.settings().restart, Some(on.clone()));
+    // Saved and loaded anywhere, the same continuation as the uninterrupted run, which
+    // differs from the run without `along_axes`.
+    let bx = Bounds::new(vec![-1.0; 3], vec![1.0; 3]).unwrap();
+    let sequence = |r: &Restart, cut: usize| {
+        let mut g = Glisp::new(bx.clone(), settings(Some(r.clone()), 1)).unwrap();
+        let mut bits = Vec::new();
+        while !g.is_done() {
+            if g.samples().len() == cut {
+                g = Glisp::from_json(&g.to_json().unwrap()).unwrap();
+            }
+            let q = g.ask().unwrap();
+            bits.push(q.candidate.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            let pref = Preference::from_values(bowl(&q.candidate), bowl(&q.incumbent), 1e-4);
+            g.tell(Answer::new(pref)).unwrap();
+        }
+        bits
+    };
+    let whole = sequence(&on, usize::MAX);
+    assert_ne!(whole, sequence(&r, usize::MAX));
+    for cut in [8, 16, 25] {
+        assert_eq!(whole, sequence(&on, cut), "resumed at {cut} samples");
+    }
 }
