@@ -67,6 +67,24 @@ fn run(restart: Option<Restart>, seed: u64) -> (Vec<(bool, f64, f64)>, Vec<Vec<u
     (steps, bits)
 }
 
+/// Every candidate's bits of a run on the bowl in `[−1, 1]^dim`, its state saved and loaded
+/// when it has `cut` samples.
+fn resumed(r: &Restart, dim: usize, seed: u64, cut: usize) -> Vec<Vec<u64>> {
+    let b = Bounds::new(vec![-1.0; dim], vec![1.0; dim]).unwrap();
+    let mut g = Glisp::new(b, settings(Some(r.clone()), seed)).unwrap();
+    let mut bits = Vec::new();
+    while !g.is_done() {
+        if g.samples().len() == cut {
+            g = Glisp::from_json(&g.to_json().unwrap()).unwrap();
+        }
+        let q = g.ask().unwrap();
+        bits.push(q.candidate.iter().map(|v| v.to_bits()).collect());
+        let pref = Preference::from_values(bowl(&q.candidate), bowl(&q.incumbent), 1e-4);
+        g.tell(Answer::new(pref)).unwrap();
+    }
+    bits
+}
+
 #[test]
 fn after_near_copies_the_candidate_keeps_the_radius_from_the_best() {
     let r = Restart {
@@ -200,19 +218,7 @@ fn off_by_default_absent_from_default_states_and_resumable() {
     let (_, a) = run(Some(r.clone()), 2);
     assert_eq!(a, run(Some(r.clone()), 2).1);
     for cut in [7, 15, 24] {
-        let bx = Bounds::new(vec![-1.0; 2], vec![1.0; 2]).unwrap();
-        let mut g = Glisp::new(bx, settings(Some(r.clone()), 2)).unwrap();
-        let mut bits = Vec::new();
-        while !g.is_done() {
-            if g.samples().len() == cut {
-                g = Glisp::from_json(&g.to_json().unwrap()).unwrap();
-            }
-            let q = g.ask().unwrap();
-            bits.push(q.candidate.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
-            let pref = Preference::from_values(bowl(&q.candidate), bowl(&q.incumbent), 1e-4);
-            g.tell(Answer::new(pref)).unwrap();
-        }
-        assert_eq!(a, bits, "resumed at {cut} samples");
+        assert_eq!(a, resumed(&r, 2, 2, cut), "resumed at {cut} samples");
     }
 }
 
@@ -296,24 +302,9 @@ fn along_axes_is_absent_from_states_when_off_and_resumed_when_on() {
     assert_eq!(loaded.settings().restart, Some(on.clone()));
     // Saved and loaded anywhere, the same continuation as the uninterrupted run, which
     // differs from the run without `along_axes`.
-    let bx = Bounds::new(vec![-1.0; 3], vec![1.0; 3]).unwrap();
-    let sequence = |r: &Restart, cut: usize| {
-        let mut g = Glisp::new(bx.clone(), settings(Some(r.clone()), 1)).unwrap();
-        let mut bits = Vec::new();
-        while !g.is_done() {
-            if g.samples().len() == cut {
-                g = Glisp::from_json(&g.to_json().unwrap()).unwrap();
-            }
-            let q = g.ask().unwrap();
-            bits.push(q.candidate.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
-            let pref = Preference::from_values(bowl(&q.candidate), bowl(&q.incumbent), 1e-4);
-            g.tell(Answer::new(pref)).unwrap();
-        }
-        bits
-    };
-    let whole = sequence(&on, usize::MAX);
-    assert_ne!(whole, sequence(&r, usize::MAX));
+    let whole = resumed(&on, 3, 1, usize::MAX);
+    assert_ne!(whole, resumed(&r, 3, 1, usize::MAX));
     for cut in [8, 16, 25] {
-        assert_eq!(whole, sequence(&on, cut), "resumed at {cut} samples");
+        assert_eq!(whole, resumed(&on, 3, 1, cut), "resumed at {cut} samples");
     }
 }
