@@ -289,6 +289,13 @@ fn tune(s: &mut Settings) -> Result<(), Box<dyn std::error::Error>> {
             along_axes: axes,
         });
     }
+    if let Some(v) = var("GLIS_RESTART_FROM_DIM") {
+        // "off" (the paper's configuration in every dimension) or the first dimension
+        s.restart_from_dim = match v.as_str() {
+            "off" => None,
+            m => Some(m.parse()?),
+        };
+    }
     if let Some(v) = var("GLIS_DIVERSIFY") {
         // "AFTER,RADIUS[,UNTIL]", e.g. "5,0.25" or "5,0.25,0.75"
         let parts: Vec<&str> = v.split(',').collect();

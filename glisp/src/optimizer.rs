@@ -448,7 +448,7 @@ impl Glisp {
         };
         let mut ev = Evaluator::new(&acq, dim);
         if let (Some((rho, Some(b))), Some(true)) =
-            (avoid, st.restart.as_ref().map(|r| r.along_axes))
+            (avoid, st.restart_for(dim).map(|r| r.along_axes))
         {
             let x = axis_candidate(&mut ev, &xs[b], rho, st.penalty, &pso_settings, rng);
             if far(&x) && known.check(&x)? {
@@ -534,10 +534,10 @@ impl Glisp {
             .count()
     }
 
-    /// `ρ` of [`Settings::restart`] for the next candidate, if it restarts: the last
+    /// `ρ` of [`Settings::restart_for`] for the next candidate, if it restarts: the last
     /// `after` samples are active ones within `near · s` of `θ*` (`xs`: the samples, scaled).
     fn restart_radius(&self, xs: &[Vec<f64>], dim: usize) -> Option<f64> {
-        let r = self.state.settings.restart.as_ref()?;
+        let r = self.state.settings.restart_for(dim)?;
         let n = xs.len();
         let spacing = crate::settings::sample_spacing(n, dim);
         let best = xs.get(self.state.best)?;

@@ -181,8 +181,10 @@ pub(crate) fn sample_spacing(n: usize, dim: usize) -> f64 {
     2.0 * (n.max(1) as f64).powf(-1.0 / dim.max(1) as f64)
 }
 
-/// A trust-region-style restart after near-copies of the best sample (off by default; see
-/// the README, *Multi-modal problems*, for what it gains and costs).
+/// A trust-region-style restart after near-copies of the best sample (`Settings::restart`,
+/// off by default; [`Restart::COORDINATES`] is the default from 4 dimensions on through
+/// [`Settings::restart_from_dim`]; see the README, *Multi-modal problems*, for what it gains
+/// and costs).
 ///
 /// When the last `after` samples are all active ones within `near · s` of `θ*` (scaled units,
 /// `s = 2 n^(−1/d)` the sample spacing of [`Diversification`]), the exploitation is creeping
@@ -221,6 +223,23 @@ pub struct Restart {
     /// with the three fields above are unchanged).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub along_axes: bool,
+}
+
+impl Restart {
+    /// The coordinate restart [`Settings::restart_from_dim`] switches on:
+    /// `Restart { after: 1, near: 0.01, radius: 0.25, along_axes: true }`.
+    ///
+    /// # Examples
+    /// ```
+    /// let r = glis::Restart::COORDINATES;
+    /// assert!(r.along_axes && r.after == 1 && r.near == 0.01 && r.radius == 0.25);
+    /// ```
+    pub const COORDINATES: Restart = Restart {
+        after: 1,
+        near: 0.01,
+        radius: 0.25,
+        along_axes: true,
+    };
 }
 
 /// Settings of [`crate::Glisp`]. `Default` gives the paper's values (Table I) and the
@@ -280,8 +299,26 @@ pub struct Settings {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diversify: Option<Diversification>,
     /// Restart away from `θ*` after near-copies of it (default off; not serialised when off).
+    /// When set it is used in every dimension; when off, [`Settings::restart_from_dim`] decides.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restart: Option<Restart>,
+    /// The dimension from which [`Restart::COORDINATES`] is used when [`Settings::restart`]
+    /// is `None` (see [`Settings::restart_for`]); `None` turns it off, `Some(0)` is an error.
+    ///
+    /// `Settings::default()` sets `Some(4)`: up to the paper's dimension (3, `θ = [τ̄, k_s,
+    /// k_m]`) the paper's configuration (no restart) is kept, because on the benchmark's
+    /// problems of 1–3 dimensions the coordinate restart was measured costlier (Branin's
+    /// median 2×, the 1-D function's 1.28×, the paper's problem's 1.12×); from 4 on it is the
+    /// measured rule (LineBO's coordinate lines, Kirschner et al., ICML 2019, are a method for
+    /// higher dimensions). The threshold was chosen with that suite in view: every problem
+    /// of the original suite has at most 3 dimensions, so they are untouched by construction,
+    /// and nothing measured says that 4 is the best boundary (README, *Default from 4
+    /// dimensions*).
+    ///
+    /// A state saved without this field (by a version before it) loads with `None`, so it
+    /// continues as before; `Some` is serialised.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restart_from_dim: Option<usize>,
     /// C-GLISp's scaled exploration term (Zhu, Piga, Bemporad, IEEE TCST 2022; glis 2.0.2's
     /// `scale_delta`, off there by default): with `k = (n − 1)/N` for `n` samples,
     /// `z(x) = (1 − k) arctan(u(x) · w*) + k arctan(u(x))`, `u = 1/Σ_i d_i⁻²` and
@@ -315,6 +352,7 @@ impl Default for Settings {
             qp_solver: QpSolver::ActiveSet,
             diversify: None,
             restart: None,
+            restart_from_dim: Some(4),
             scale_delta: false,
         }
     }
@@ -351,6 +389,26 @@ impl Settings {
             self.threads
         } else {
             std::thread::available_parallelism().map_or(1, |n| n.get())
+        }
+    }
+
+    /// The restart rule used in dimension `dim`: [`Settings::restart`] if set, else
+    /// [`Restart::COORDINATES`] when `restart_from_dim` is `Some(m)` with `dim ≥ m`, else none.
+    ///
+    /// # Examples
+    /// ```
+    /// use glis::{Restart, Settings};
+    /// let s = Settings::default();
+    /// assert_eq!(s.restart_for(3), None); // the paper's configuration up to 3-D
+    /// assert_eq!(s.restart_for(4), Some(&Restart::COORDINATES));
+    /// let off = Settings { restart_from_dim: None, ..Default::default() };
+    /// assert_eq!(off.restart_for(6), None);
+    /// ```
+    pub fn restart_for(&self, dim: usize) -> Option<&Restart> {
+        match (&self.restart, self.restart_from_dim) {
+            (Some(r), _) => Some(r),
+            (None, Some(m)) if dim >= m => Some(&Restart::COORDINATES),
+            _ => None,
         }
     }
 
@@ -445,6 +503,13 @@ impl Settings {
             if !(r.radius > 0.0 && r.radius <= 1.0) {
                 return Err(bad("restart.radius", r.radius, "must be in (0, 1]"));
             }
+        }
+        if self.restart_from_dim == Some(0) {
+            return Err(bad(
+                "restart_from_dim",
+                0.0,
+                "must be ≥ 1 (None turns the coordinate restart off)",
+            ));
         }
         if let Some(l) = &self.linear {
             l.validate(dim)?;

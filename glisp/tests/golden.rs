@@ -36,8 +36,12 @@ fn fnv(hash: &mut u64, word: u64) {
 }
 
 /// The hash of every sample (scaled coordinates), every answer, the best index and every
-/// recalibration (ε before and after, the error counts) of a 6-D run of 30 samples.
-fn golden_hash(threads: usize) -> u64 {
+/// recalibration (ε before and after, the error counts) of a 6-D run of 30 samples, with
+/// `restart_from_dim` as given (`None`: the paper's configuration, the defaults before
+/// `restart_from_dim`). With `strip_at`, the state is saved when it has that many samples,
+/// its `restart_from_dim` removed (as a state of the previous version, which had no such
+/// field) and loaded again.
+fn golden_hash(threads: usize, restart_from_dim: Option<usize>, strip_at: Option<usize>) -> u64 {
     let (mut lower, mut upper) = (vec![0.02, 0.3, 1.0], vec![0.1, 0.7, 1.5]);
     lower.resize(6, 0.0);
     upper.resize(6, 1.0);
@@ -46,10 +50,20 @@ fn golden_hash(threads: usize) -> u64 {
         initial: Some(10),
         seed: 3,
         threads,
+        restart_from_dim,
         ..Default::default()
     };
     let mut g = Glisp::new(Bounds::new(lower, upper).unwrap(), settings).unwrap();
     while !g.is_done() {
+        if Some(g.samples().len()) == strip_at {
+            let mut v: serde_json::Value = serde_json::from_str(&g.to_json().unwrap()).unwrap();
+            let removed = v["settings"]
+                .as_object_mut()
+                .unwrap()
+                .remove("restart_from_dim");
+            assert_eq!(removed, restart_from_dim.map(|m| serde_json::json!(m)));
+            g = Glisp::from_value(v).unwrap();
+        }
         let q = g.ask().unwrap();
         let pref = Preference::from_values(f(&q.candidate), f(&q.incumbent), 1e-4);
         g.tell(Answer::new(pref)).unwrap();
@@ -89,11 +103,38 @@ fn golden_hash(threads: usize) -> u64 {
     ignore = "the recorded hash is of glibc's libm on x86-64"
 )]
 fn a_seed_gives_the_recorded_sequence_on_any_number_of_threads() {
-    let one = golden_hash(1);
+    let one = golden_hash(1, None, None);
     assert_eq!(one, GOLDEN, "the results changed: {one:#018x}");
-    assert_eq!(golden_hash(2), one, "two threads");
+    assert_eq!(golden_hash(2, None, None), one, "two threads");
+}
+
+#[test]
+#[cfg_attr(
+    not(all(target_arch = "x86_64", target_os = "linux", target_env = "gnu")),
+    ignore = "the recorded hash is of glibc's libm on x86-64"
+)]
+fn the_default_6d_run_with_coordinate_restarts_gives_its_recorded_sequence() {
+    let one = golden_hash(1, Some(4), None);
+    assert_eq!(one, GOLDEN_DEFAULT, "the results changed: {one:#018x}");
+    assert_eq!(golden_hash(2, Some(4), None), one, "two threads");
+    assert_ne!(one, GOLDEN, "the coordinate restart never triggered");
+}
+
+#[test]
+#[cfg_attr(
+    not(all(target_arch = "x86_64", target_os = "linux", target_env = "gnu")),
+    ignore = "the recorded hash is of glibc's libm on x86-64"
+)]
+fn a_state_without_restart_from_dim_continues_as_the_recorded_run() {
+    // Saved after the initial design of a default run (nothing has differed yet) without the
+    // field, it continues as the previous version's run did.
+    assert_eq!(golden_hash(1, Some(4), Some(10)), GOLDEN);
 }
 
 /// Recorded with the code of the commit that added this test, and the same with the code
 /// before the speed changes it was added with.
 const GOLDEN: u64 = 0xcb15_3615_2342_6c23;
+
+/// The same run with the default `restart_from_dim: Some(4)` (the coordinate restart in 6-D),
+/// recorded with the code of the commit that made it the default.
+const GOLDEN_DEFAULT: u64 = 0xca06_b1ea_e5d0_cd42;

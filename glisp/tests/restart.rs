@@ -204,7 +204,7 @@ fn off_by_default_absent_from_default_states_and_resumable() {
     assert!(Settings::default().restart.is_none());
     let b = Bounds::new(vec![0.0], vec![1.0]).unwrap();
     let g = Glisp::new(b.clone(), settings(None, 0)).unwrap();
-    assert!(!g.to_json().unwrap().contains("restart"));
+    assert!(!g.to_json().unwrap().contains("\"restart\""));
     let r = Restart {
         after: 1,
         near: 0.05,
