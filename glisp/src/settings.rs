@@ -316,7 +316,9 @@ pub struct Settings {
     /// dimensions*).
     ///
     /// A state saved without this field (by a version before it) loads with `None`, so it
-    /// continues as before; `Some` is serialised.
+    /// continues as before; `Some` is serialised. The same holds for any settings document
+    /// read without the field (the other missing fields take `Settings::default()`'s values,
+    /// this one `None`): write `"restart_from_dim": 4` to get the default's rule.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restart_from_dim: Option<usize>,
     /// C-GLISp's scaled exploration term (Zhu, Piga, Bemporad, IEEE TCST 2022; glis 2.0.2's
