@@ -126,21 +126,94 @@ fn fmt_theta(names: &[String], theta: &[f64]) -> String {
     format!("{} ({})", crate::theta::format(theta), names.join(","))
 }
 
-/// What `pbo init` sets.
-#[derive(Debug, Clone)]
+/// The paper's bounds of θ = [τ̄, k_s, k_m].
+pub const PAPER_BOUNDS: &str = "0.02:0.1,0.3:0.7,1.0:1.5";
+
+/// What `pbo init` sets (its command-line options).
+#[derive(Debug, Clone, clap::Args)]
 pub struct InitSettings {
-    /// `LO:HI,…`.
+    /// Box bounds LO:HI per parameter, comma separated (from 4 bounds on, glis restarts along
+    /// the coordinate lines by default: see --restart-from-dim).
+    #[arg(long, default_value = PAPER_BOUNDS, allow_hyphen_values = true)]
     pub bounds: String,
-    /// `a,b,…`.
+    /// Parameter names, comma separated.
+    #[arg(long, default_value = "tau,ks,km")]
     pub names: String,
-    /// N.
+    /// N: number of parameter sets to test (N − 1 answers).
+    #[arg(long, default_value_t = 15)]
     pub budget: usize,
-    /// N̄.
+    /// N̄: number of initial Latin hypercube samples.
+    #[arg(long, default_value_t = 6)]
     pub initial: usize,
-    /// δ_E.
+    /// δ_E: exploration weight.
+    #[arg(long, default_value_t = 0.5)]
     pub delta: f64,
     /// Random seed.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The dimension from which glis's coordinate restart applies (N ≥ 1), or `off` for the
+    /// paper's configuration in every dimension [default: glis's, from 4 dimensions].
+    #[arg(long, value_name = "N|off")]
+    pub restart_from_dim: Option<String>,
+}
+
+/// Parses `--restart-from-dim`: `off` is `None`, `N ≥ 1` is `Some(N)`; not given, glis's
+/// default.
+///
+/// # Examples
+/// ```
+/// use copaint::pbo::parse_restart_from_dim as p;
+/// assert_eq!(p(Some("off"))?, None);
+/// assert_eq!(p(Some("5"))?, Some(5));
+/// assert_eq!(p(None)?, glis::Settings::default().restart_from_dim);
+/// assert!(p(Some("0")).is_err());
+/// # Ok::<(), copaint::Error>(())
+/// ```
+pub fn parse_restart_from_dim(s: Option<&str>) -> Result<Option<usize>> {
+    let bad = |v: &str| Error::invalid("--restart-from-dim", v, "must be an integer ≥ 1 or `off`");
+    match s.map(str::trim) {
+        None => Ok(glis::Settings::default().restart_from_dim),
+        Some("off") => Ok(None),
+        Some(v) => match v.parse::<usize>() {
+            Ok(n) if n >= 1 => Ok(Some(n)),
+            _ => Err(bad(v)),
+        },
+    }
+}
+
+/// The restart rule `settings` applies to a problem of dimension `dim`
+/// (`Settings::restart_for`), as `(rule, description)`: `rule` is `"coordinates"` (glis's
+/// `Restart::COORDINATES` through `restart_from_dim`), `"none"` or `"custom"` (an explicit
+/// `restart`, which `pbo init` never sets).
+///
+/// # Examples
+/// ```
+/// let s = glis::Settings::default();
+/// assert_eq!(copaint::pbo::restart_rule(&s, 3).0, "none");
+/// assert_eq!(copaint::pbo::restart_rule(&s, 4).1, "coordinate restart (from 4 dimensions)");
+/// ```
+pub fn restart_rule(settings: &glis::Settings, dim: usize) -> (&'static str, String) {
+    match (settings.restart_for(dim), &settings.restart, settings.restart_from_dim) {
+        (None, _, Some(m)) => (
+            "none",
+            format!("none (the paper's configuration; the coordinate restart applies from {m} dimensions)"),
+        ),
+        (None, _, None) => (
+            "none",
+            "none (the paper's configuration; the coordinate restart is off)".to_string(),
+        ),
+        (Some(_), None, Some(m)) => ("coordinates", format!("coordinate restart (from {m} dimensions)")),
+        (Some(r), _, _) => (
+            "custom",
+            format!(
+                "restart (after {}, near {}, radius {}{})",
+                r.after,
+                r.near,
+                r.radius,
+                if r.along_axes { ", along the axes" } else { "" }
+            ),
+        ),
+    }
 }
 
 /// `pbo init`: creates the state file (never overwrites one). Returns what to print.
@@ -154,6 +227,7 @@ pub fn init(state: &Path, s: &InitSettings) -> Result<String> {
             format!("{} names for {} bounds", names.len(), bounds.dim()),
         ));
     }
+    let restart_from_dim = parse_restart_from_dim(s.restart_from_dim.as_deref())?;
     let _lock = crate::files::Lock::acquire(state)?;
     if state.exists() {
         return Err(Error::file(
@@ -167,12 +241,14 @@ pub fn init(state: &Path, s: &InitSettings) -> Result<String> {
         initial: Some(s.initial),
         delta_e: s.delta,
         seed: s.seed,
+        restart_from_dim,
         ..glis::Settings::default()
     };
+    let restart = restart_rule(&settings, bounds.dim()).1;
     let glisp = Glisp::new(bounds, settings).map_err(|e| Error::glis("pbo init", e))?;
     PboState { names, glisp }.save(state)?;
     Ok(format!(
-        "created {} (budget {}, initial {}, delta {}, seed {})",
+        "created {} (budget {}, initial {}, delta {}, seed {}); restart: {restart}",
         state.display(),
         s.budget,
         s.initial,
@@ -290,6 +366,7 @@ pub fn status(state: &Path, as_json: bool) -> Result<String> {
     let g = &st.glisp;
     let s = g.settings();
     let dim = g.bounds().dim();
+    let (rule, restart) = restart_rule(s, dim);
     if as_json {
         let bounds: Vec<[f64; 2]> = (0..dim)
             .map(|i| [g.bounds().lower()[i], g.bounds().upper()[i]])
@@ -314,6 +391,7 @@ pub fn status(state: &Path, as_json: bool) -> Result<String> {
             "recalibrations": recal,
             "best": g.best(),
             "history": g.history(),
+            "restart": {"rule": rule, "from_dim": s.restart_from_dim, "description": restart},
         })
         .to_string());
     }
@@ -327,6 +405,7 @@ pub fn status(state: &Path, as_json: bool) -> Result<String> {
         g.is_done(),
         g.epsilon()
     );
+    let _ = write!(out, "\nrestart: {restart}");
     for h in g.history() {
         let _ = write!(
             out,

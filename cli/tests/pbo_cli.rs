@@ -306,3 +306,92 @@ fn concurrent_and_misdirected_answers_change_nothing() {
         floats(&q["candidate"])
     );
 }
+
+/// Runs `pbo init` with `extra` and returns its stdout, the state's glis settings and what
+/// `pbo status` (text and JSON) says of the restart.
+fn init_restart(dir: &Path, name: &str, extra: &[&str]) -> (String, Value, String, Value) {
+    let path = dir.join(name);
+    let p = path.to_str().unwrap();
+    let out = copaint(&[&["pbo", "init", "--state", p][..], extra].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let state: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let text = copaint(&["pbo", "status", "--state", p]);
+    let st = ok_json(&["pbo", "status", "--state", p, "--json"]);
+    (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        state["glis"]["settings"].clone(),
+        String::from_utf8_lossy(&text.stdout).into_owned(),
+        st["restart"].clone(),
+    )
+}
+
+/// From 4 bounds on glis restarts along the coordinate lines by default, and init and status
+/// say so; `--restart-from-dim off` keeps the paper's configuration; 3-D is unchanged.
+#[test]
+fn init_and_status_report_the_restart_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let four = ["--bounds", "0:1,0:1,0:1,0:1", "--names", "a,b,c,d"];
+    let coord = "coordinate restart (from 4 dimensions)";
+    let (out, settings, text, json) = init_restart(dir.path(), "4d.json", &four);
+    assert!(out.contains(coord), "{out}");
+    assert!(text.contains(&format!("restart: {coord}")), "{text}");
+    assert_eq!(json["rule"], "coordinates");
+    assert_eq!(json["from_dim"], 4);
+    assert_eq!(json["description"], coord);
+    assert_eq!(settings["restart_from_dim"], 4);
+
+    let off = [&four[..], &["--restart-from-dim", "off"]].concat();
+    let (out, settings, text, json) = init_restart(dir.path(), "off.json", &off);
+    for s in [&out, &text] {
+        assert!(
+            s.contains("restart: none (the paper's configuration"),
+            "{s}"
+        );
+    }
+    assert_eq!(json["rule"], "none");
+    assert!(json["from_dim"].is_null());
+    assert!(settings.get("restart_from_dim").is_none(), "{settings}");
+
+    let (out, settings, text, json) = init_restart(dir.path(), "3d.json", &[]);
+    for s in [&out, &text] {
+        assert!(
+            s.contains("restart: none (the paper's configuration"),
+            "{s}"
+        );
+    }
+    assert_eq!(json["rule"], "none");
+    assert_eq!(json["from_dim"], 4);
+    assert_eq!(settings["restart_from_dim"], 4);
+
+    let (out, _, _, json) = init_restart(dir.path(), "3d2.json", &["--restart-from-dim", "2"]);
+    assert!(
+        out.contains("coordinate restart (from 2 dimensions)"),
+        "{out}"
+    );
+    assert_eq!(json["rule"], "coordinates");
+}
+
+/// `--restart-from-dim 0` (glis's `restart_from_dim: Some(0)`) is refused by name, before a
+/// state file exists.
+#[test]
+fn init_refuses_restart_from_dim_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("zero.json");
+    for bad in ["0", "x"] {
+        let err = fails(&[
+            "pbo",
+            "init",
+            "--state",
+            path.to_str().unwrap(),
+            "--restart-from-dim",
+            bad,
+        ]);
+        assert!(err.contains("--restart-from-dim"), "{err}");
+        assert!(err.contains("≥ 1 or `off`"), "{err}");
+    }
+    assert!(!path.exists());
+}

@@ -5,9 +5,6 @@ use copaint::pbo;
 use glis::{Answer, Preference};
 use std::path::PathBuf;
 
-/// The paper's bounds of θ = [τ̄, k_s, k_m].
-const PAPER_BOUNDS: &str = "0.02:0.1,0.3:0.7,1.0:1.5";
-
 /// `copaint pbo` subcommands.
 #[derive(Debug, clap::Subcommand)]
 pub enum PboCommand {
@@ -16,24 +13,8 @@ pub enum PboCommand {
         /// State file to create.
         #[arg(long, value_name = "S.json")]
         state: PathBuf,
-        /// Box bounds LO:HI per parameter, comma separated.
-        #[arg(long, default_value = PAPER_BOUNDS, allow_hyphen_values = true)]
-        bounds: String,
-        /// Parameter names, comma separated.
-        #[arg(long, default_value = "tau,ks,km")]
-        names: String,
-        /// N: number of parameter sets to test (N − 1 answers).
-        #[arg(long, default_value_t = 15)]
-        budget: usize,
-        /// N̄: number of initial Latin hypercube samples.
-        #[arg(long, default_value_t = 6)]
-        initial: usize,
-        /// δ_E: exploration weight.
-        #[arg(long, default_value_t = 0.5)]
-        delta: f64,
-        /// Random seed.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        #[command(flatten)]
+        settings: pbo::InitSettings,
     },
     /// Print the next parameter set to test and the incumbent to compare it with.
     Ask {
@@ -107,25 +88,7 @@ impl From<AnswerArg> for Preference {
 /// Runs a `copaint pbo` subcommand.
 pub fn run(cmd: PboCommand) -> anyhow::Result<()> {
     let text = match cmd {
-        PboCommand::Init {
-            state,
-            bounds,
-            names,
-            budget,
-            initial,
-            delta,
-            seed,
-        } => {
-            let s = pbo::InitSettings {
-                bounds,
-                names,
-                budget,
-                initial,
-                delta,
-                seed,
-            };
-            pbo::init(&state, &s)?
-        }
+        PboCommand::Init { state, settings } => pbo::init(&state, &settings)?,
         PboCommand::Ask { state, json } => pbo::ask(&state, json)?,
         PboCommand::Tell {
             state,
