@@ -746,26 +746,67 @@ fn axis_candidate(
     pso_settings: &crate::PsoSettings,
     rng: &mut ChaCha8Rng,
 ) -> Vec<f64> {
-    let rho2 = rho * rho;
+    let mut line = AxisLine {
+        ev,
+        c,
+        axis: 0,
+        rho2: rho * rho,
+        penalty,
+        y: [c.to_vec(), c.to_vec()],
+    };
     let mut best: Option<(f64, Vec<f64>)> = None;
     for i in 0..c.len() {
-        let mut y = c.to_vec();
-        let value = |t: f64, y: &mut [f64], ev: &mut Evaluator<'_>| {
-            y[i] = t;
-            ev.eval(y) + penalty * (rho2 - (t - c[i]).powi(2)).max(0.0)
-        };
-        let (t, _, _) = pso::minimize(
-            pso::OneAtATime(|t: &[f64]| value(t[0], &mut y, ev)),
-            1,
-            pso_settings,
-            rng,
-        );
-        let a = value(t[0], &mut y, ev);
+        line.axis = i;
+        let (t, _, _) = pso::minimize(&mut line, 1, pso_settings, rng);
+        let a = pso::sane(pso::Objective::value(&mut &mut line, &t));
         if best.as_ref().is_none_or(|(v, _)| a < *v) {
+            let mut y = c.to_vec();
+            y[i] = t[0];
             best = Some((a, y));
         }
+        // The buffers are `c` again for the next line.
+        line.y[0][i] = c[i];
+        line.y[1][i] = c[i];
     }
     best.map_or_else(|| c.to_vec(), |(_, y)| y)
+}
+
+/// The objective of one line of [`axis_candidate`]: `t ↦ a(c + (t − c_axis) e_axis)` plus the
+/// penalty on the squared shortfall from `rho`, two points in one pass over the samples
+/// ([`Evaluator::eval2`], bit for bit [`Evaluator::eval`]'s values), in buffers reused from
+/// line to line.
+struct AxisLine<'e, 'a, 'c> {
+    ev: &'e mut Evaluator<'a>,
+    c: &'c [f64],
+    axis: usize,
+    rho2: f64,
+    penalty: f64,
+    /// Two copies of `c` (but for the coordinate `axis`).
+    y: [Vec<f64>; 2],
+}
+
+impl AxisLine<'_, '_, '_> {
+    fn shortfall(&self, t: f64) -> f64 {
+        self.penalty * (self.rho2 - (t - self.c[self.axis]).powi(2)).max(0.0)
+    }
+}
+
+impl pso::Objective for &mut AxisLine<'_, '_, '_> {
+    const PAIRS: bool = true;
+
+    fn value(&mut self, t: &[f64]) -> f64 {
+        self.y[0][self.axis] = t[0];
+        self.ev.eval(&self.y[0]) + self.shortfall(t[0])
+    }
+
+    fn values2(&mut self, t1: &[f64], t2: &[f64]) -> (f64, f64) {
+        let i = self.axis;
+        self.y[0][i] = t1[0];
+        self.y[1][i] = t2[0];
+        let [y1, y2] = &self.y;
+        let (a1, a2) = self.ev.eval2(y1, y2);
+        (a1 + self.shortfall(t1[0]), a2 + self.shortfall(t2[0]))
+    }
 }
 
 fn inconsistent(field: &'static str, reason: String) -> GlispError {

@@ -38,7 +38,7 @@ impl<F: FnMut(&[f64]) -> f64> Objective for OneAtATime<F> {
 }
 
 /// `f` as the swarm uses it: NaN counts as `+∞`.
-fn sane(v: f64) -> f64 {
+pub(crate) fn sane(v: f64) -> f64 {
     if v.is_nan() {
         f64::INFINITY
     } else {
