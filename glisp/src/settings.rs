@@ -229,11 +229,19 @@ impl Restart {
     /// The coordinate restart [`Settings::restart_from_dim`] switches on:
     /// `Restart { after: 1, near: 0.01, radius: 0.25, along_axes: true }`.
     ///
+    /// With `after: 1` it also fires on the ask after every new best: the best is then the
+    /// last sample, which is a near-copy of itself, so that step moves one coordinate of the
+    /// new best (not only the steps after a repeated near-copy).
+    ///
     /// # Examples
     /// ```
     /// let r = glis::Restart::COORDINATES;
     /// assert!(r.along_axes && r.after == 1 && r.near == 0.01 && r.radius == 0.25);
     /// ```
+    // Part of the saved-state contract: a state stores `restart_from_dim`, not this rule,
+    // so a state saved by one version continues with the rule of the version that loads
+    // it. Changing these values changes how every saved state from 4-D on continues; it
+    // needs a state-format change (a new `format_version` or a stored rule) first.
     pub const COORDINATES: Restart = Restart {
         after: 1,
         near: 0.01,
@@ -243,7 +251,12 @@ impl Restart {
 }
 
 /// Settings of [`crate::Glisp`]. `Default` gives the paper's values (Table I) and the
-/// spec's defaults.
+/// spec's defaults, with one addition: [`Settings::restart_from_dim`] is `Some(4)`, so from
+/// 4 dimensions on the coordinate restart ([`Restart::COORDINATES`]) is used unless
+/// [`Settings::restart`] or [`Settings::diversify`] is set (up to 3-D the paper's
+/// configuration is unchanged). A settings document read without the `restart_from_dim`
+/// field (an old state's, or any other) gets `None` for it, not `Some(4)`; the other
+/// missing fields take the default's values.
 ///
 /// # Examples
 /// ```
@@ -304,6 +317,12 @@ pub struct Settings {
     pub restart: Option<Restart>,
     /// The dimension from which [`Restart::COORDINATES`] is used when [`Settings::restart`]
     /// is `None` (see [`Settings::restart_for`]); `None` turns it off, `Some(0)` is an error.
+    /// An explicit [`Settings::diversify`] opts out of it (the two were never measured
+    /// together): with `diversify` set and `restart` `None` there is no restart in any
+    /// dimension.
+    ///
+    /// The rule it switches on has `after: 1`, so it also fires on the ask after every new
+    /// best (the best is then the last sample).
     ///
     /// `Settings::default()` sets `Some(4)`: up to the paper's dimension (3, `θ = [τ̄, k_s,
     /// k_m]`) the paper's configuration (no restart) is kept, because on the benchmark's
@@ -394,8 +413,10 @@ impl Settings {
         }
     }
 
-    /// The restart rule used in dimension `dim`: [`Settings::restart`] if set, else
-    /// [`Restart::COORDINATES`] when `restart_from_dim` is `Some(m)` with `dim ≥ m`, else none.
+    /// The restart rule used in dimension `dim`: [`Settings::restart`] if set, else none
+    /// when [`Settings::diversify`] is set (an explicit diversification opts out of the
+    /// dimension default), else [`Restart::COORDINATES`] when `restart_from_dim` is `Some(m)`
+    /// with `dim ≥ m`, else none.
     ///
     /// # Examples
     /// ```
@@ -405,10 +426,14 @@ impl Settings {
     /// assert_eq!(s.restart_for(4), Some(&Restart::COORDINATES));
     /// let off = Settings { restart_from_dim: None, ..Default::default() };
     /// assert_eq!(off.restart_for(6), None);
+    /// let d = glis::Diversification { after: 5, radius: 0.25, until: 1.0 };
+    /// let div = Settings { diversify: Some(d), ..Default::default() };
+    /// assert_eq!(div.restart_for(6), None); // an explicit diversify opts out
     /// ```
     pub fn restart_for(&self, dim: usize) -> Option<&Restart> {
         match (&self.restart, self.restart_from_dim) {
             (Some(r), _) => Some(r),
+            (None, _) if self.diversify.is_some() => None,
             (None, Some(m)) if dim >= m => Some(&Restart::COORDINATES),
             _ => None,
         }

@@ -94,6 +94,59 @@ fn zero_is_rejected_naming_the_field() {
     assert!(Glisp::new(b, s).is_err());
     assert!(settings(None, Some(1), 0).validate(4).is_ok());
     assert!(settings(None, None, 0).validate(4).is_ok());
+    // A saved state with the field 0 is refused on loading, naming it.
+    let b = Bounds::new(vec![0.0; 4], vec![1.0; 4]).unwrap();
+    let g = Glisp::new(b, settings(None, Some(4), 0)).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&g.to_json().unwrap()).unwrap();
+    v["settings"]["restart_from_dim"] = serde_json::json!(0);
+    for loaded in [
+        Glisp::from_json(&v.to_string()),
+        Glisp::from_value(v.clone()),
+    ] {
+        match loaded {
+            Err(glis::GlispError::InvalidSetting { field, .. }) => {
+                assert_eq!(field, "restart_from_dim")
+            }
+            other => panic!("{:?}", other.map(|_| ())),
+        }
+    }
+}
+
+#[test]
+fn an_explicit_diversify_opts_out_of_the_dimension_default() {
+    let d = glis::Diversification {
+        after: 3,
+        radius: 0.25,
+        until: 1.0,
+    };
+    let s = Settings {
+        diversify: Some(d.clone()),
+        ..settings(None, Some(4), 0)
+    };
+    for dim in 1..=8 {
+        assert_eq!(s.restart_for(dim), None, "{dim}-D");
+    }
+    // An explicit restart is still used with it.
+    let both = Settings {
+        restart: Some(Restart::COORDINATES),
+        ..s.clone()
+    };
+    assert_eq!(both.restart_for(6), Some(&Restart::COORDINATES));
+    // The 4-D run with diversify is the same with and without the dimension default, and
+    // differs from diversify with the coordinate restart.
+    for seed in 0..2 {
+        let with = |restart, from_dim| Settings {
+            diversify: Some(d.clone()),
+            ..settings(restart, from_dim, seed)
+        };
+        let default = run(with(None, Some(4)), 4, None);
+        assert_eq!(default, run(with(None, None), 4, None), "seed {seed}");
+        assert_ne!(
+            default,
+            run(with(Some(Restart::COORDINATES), None), 4, None),
+            "seed {seed}"
+        );
+    }
 }
 
 #[test]
