@@ -292,7 +292,7 @@ fn along_axes_is_absent_from_states_when_off_and_resumed_when_on() {
     };
     let g = Glisp::new(b.clone(), settings(Some(r.clone()), 0)).unwrap();
     let json = g.to_json().unwrap();
-    assert!(json.contains("restart") && !json.contains("along_axes"));
+    assert!(json.contains("\"restart\"") && !json.contains("along_axes"));
     let on = Restart {
         along_axes: true,
         ..r
