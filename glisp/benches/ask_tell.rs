@@ -3,7 +3,9 @@
 //! with 32 samples (Hartman-3 budget, N = 50, N̄ = 15); the last two also with every QP solved
 //! by clarabel (`QpSolver::Clarabel`) for the ratio; and the largest iterations of the
 //! multi-modal suite: an active one with 59 samples and a recalibrating one with 48 samples
-//! in 6-D (Hartman-6 budget, N = 60, N̄ = 15).
+//! in 6-D (Hartman-6 budget, N = 60, N̄ = 15); and a restarting active one in 6-D (the
+//! default coordinate restart from 4 dimensions: the state just after an active "better",
+//! whose next ask moves one coordinate of the new best).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use glis::{Answer, Bounds, Glisp, Preference, QpSolver, Settings};
@@ -49,6 +51,34 @@ fn prepared(
         g.tell(answer(&q)).unwrap();
     }
     g.to_json().unwrap()
+}
+
+/// A 6-D state (N = 60, N̄ = 15) of at least 40 samples whose last sample is an active new
+/// best and whose next ask does not recalibrate, so the next ask restarts (the default
+/// [`glis::Restart::COORDINATES`] has `after: 1`), with its sample count.
+fn restarting() -> (String, usize) {
+    let (mut lower, mut upper) = (vec![0.02, 0.3, 1.0], vec![0.1, 0.7, 1.5]);
+    lower.resize(6, 0.0);
+    upper.resize(6, 1.0);
+    let b = Bounds::new(lower, upper).unwrap();
+    let s = Settings {
+        budget: 60,
+        initial: Some(15),
+        ..Default::default()
+    };
+    let recalibrating = s.recalibration_points(6);
+    let mut g = Glisp::new(b, s).unwrap();
+    while !g.is_done() {
+        let n = g.samples().len();
+        let last_is_new_best =
+            g.best_index() == Some(n - 1) && g.samples()[n - 1].phase == glis::Phase::Active;
+        if n >= 40 && last_is_new_best && !recalibrating.contains(&n) {
+            return (g.to_json().unwrap(), n);
+        }
+        let q = g.ask().unwrap();
+        g.tell(answer(&q)).unwrap();
+    }
+    panic!("no active new best after 40 samples");
 }
 
 fn bench(c: &mut Criterion) {
@@ -101,8 +131,11 @@ fn bench(c: &mut Criterion) {
     .map(|(name, dim, budget, initial, samples, solver)| {
         (name, prepared(dim, budget, initial, samples, solver))
     });
-    for (name, json) in cases {
-        c.bench_function(name, |bch| {
+    let (json, n) = restarting();
+    let name = format!("restarting active ask+tell, 6-D, {n} samples (coordinate restart)");
+    let cases = cases.map(|(name, json)| (name.to_string(), json));
+    for (name, json) in cases.into_iter().chain([(name, json)]) {
+        c.bench_function(&name, |bch| {
             bch.iter_batched(
                 || Glisp::from_json(&json).unwrap(),
                 |mut g| {
