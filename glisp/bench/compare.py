@@ -15,7 +15,8 @@ Usage (from the workspace root, after
 (default 30 seeds from 0, every problem). With GLIS_REFERENCE_CACHE=FILE the reference's final
 points (and, since 2026-12-15, its times) are written to FILE, and `--ours-only` reads them from
 there instead of running the reference (for tuning: the reference is deterministic for a seed); GLIS_PER_SEED=FILE writes
-every seed's gaps. It builds `cargo build --release -p glis --example glis_compare` itself and runs it (one
+every seed's gaps, and GLIS_TAILS=1 prints a second table of our active iterations' median, 90th
+percentile and maximum. It builds `cargo build --release -p glis --example glis_compare` itself and runs it (one
 process per seed, interleaved with the reference's run of the same seed).
 """
 import atexit
@@ -305,6 +306,15 @@ def main():
         print(f"| {name} | {n}/{nb} | {og[0]:.2e} / **{og[1]:.2e}** / {og[2]:.2e} "
               f"| {rg[0]:.2e} / **{rg[1]:.2e}** / {rg[2]:.2e} | {share(r['our_in'])} | {share(r['ref_in'])} "
               + times)
+    if os.environ.get("GLIS_TAILS"):
+        # The tail of our active iterations (every seed's pooled): median, 90th percentile
+        # and maximum.
+        print()
+        print("| problem | active iter ours median | p90 | max |")
+        print("|---|---|---|---|")
+        for (name, _, _, r) in rows:
+            a = np.asarray(r["our_act"]) * 1e3
+            print(f"| {name} | {np.median(a):.3f} ms | {np.percentile(a, 90):.3f} ms | {a.max():.3f} ms |")
 
 
 if __name__ == "__main__":
