@@ -20,7 +20,9 @@ class GlispError(ValueError):
 class GLISp:
     """GLISp / C-GLISp optimiser. bounds = (lower, upper); settings by their glis names:
     budget (N = 15), initial (N-bar, default 2n), delta_e (0.5), seed (0), epsilon, lambda,
-    sigma, rbf, recalibrate, threads, pso, linear, ..."""
+    sigma, rbf, recalibrate, threads, pso, linear, ...; restart_from_dim (default 4): from
+    that many dimensions on the coordinate restart is used unless restart or diversify is
+    given; restart_from_dim=None keeps the paper's configuration in every dimension."""
 
     def __init__(
         self,

@@ -109,7 +109,10 @@ fn preference(pref: &Bound<'_, PyAny>) -> PyResult<Preference> {
 /// same length, as in the reference glis package); `names` the parameters' names (written to
 /// the state file; default `x1, x2, …`); settings by their glis names: `budget` (N = 15
 /// tested sets, N − 1 answers), `initial` (N̄, default 2n), `delta_e` (0.5), `seed` (0),
-/// `epsilon`, `lambda`, `sigma`, `rbf`, `recalibrate`, `threads`, `pso`, `linear`, ….
+/// `epsilon`, `lambda`, `sigma`, `rbf`, `recalibrate`, `threads`, `pso`, `linear`, …;
+/// `restart_from_dim` (default 4): from that many dimensions on the coordinate restart
+/// (`glis::Restart::COORDINATES`) is used unless `restart` or `diversify` is given;
+/// `restart_from_dim=None` keeps the paper's configuration in every dimension.
 #[pyclass(name = "GLISp", module = "glis_rs")]
 struct PyGlisp {
     opt: Glisp,

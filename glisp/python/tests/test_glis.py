@@ -221,3 +221,32 @@ def test_stubs_name_every_public_item():
     for name in (n for n in dir(glis_rs.GLISp) if not n.startswith("_")):
         assert f"def {name}(" in stubs, f"GLISp.{name}"
     assert "def minimize(" in stubs and "class GlispError(ValueError)" in stubs
+
+
+def test_restart_from_dim_is_the_default_in_four_dimensions_and_resumes(tmp_path):
+    box = ([-1.0] * 4, [1.0] * 4)
+
+    def ripple(t):
+        return sum((v - 0.3) ** 2 + 0.1 * (1 - math.cos(8 * (v - 0.3))) for v in t)
+
+    def run(cut=None, **given):
+        opt = glis_rs.GLISp(box, budget=30, initial=8, seed=1, threads=1, **given)
+        out = []
+        while not opt.is_done:
+            if cut is not None and len(opt.samples) == cut:
+                opt.save(tmp_path / "s.json")
+                opt = glis_rs.GLISp.load(tmp_path / "s.json")
+            x = opt.ask()
+            out.append(x.tolist())
+            opt.tell(pref(ripple, x, opt.incumbent))
+        return out, opt
+
+    default, opt = run()
+    assert opt.settings["restart_from_dim"] == 4
+    off, opt_off = run(restart_from_dim=None)
+    assert opt_off.settings.get("restart_from_dim") is None
+    # The coordinate restart changes the 4-D sequence ...
+    assert default != off
+    # ... and a saved state reloads with it and continues as the run without the reload.
+    resumed, _ = run(cut=20)
+    assert resumed == default
